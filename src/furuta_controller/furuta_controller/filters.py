@@ -1,0 +1,43 @@
+"""First-order low-pass filters with static gain one (section 3.1.3, "Signal Filtering")."""
+
+from __future__ import annotations
+
+import math
+
+from furuta_friction.params import FrictionParameterError
+
+
+class FirstOrderLowPass:
+    """``G(s) = 1 / (s/ω_c + 1)``, ω_c = 2π f_c, discretised with the exact pole at T.
+
+    ``y_k = α y_{k-1} + (1 - α) u_k`` with ``α = exp(-ω_c T)``: the pole of G sampled exactly,
+    unit static gain, and the current input passed through (no extra sample of delay). The thesis
+    filters the control signal at about 250 Hz to keep the structural resonance quiet.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Cut-off frequency f_c [Hz], > 0.
+    sample_time : float
+        T [s], > 0.
+    initial : float
+        Output before the first sample.
+    """
+
+    def __init__(self, cutoff_hz: float, sample_time: float, initial: float = 0.0) -> None:
+        for name, value in (('cutoff_hz', cutoff_hz), ('sample_time', sample_time)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise FrictionParameterError(name, value, 'must be a finite number > 0')
+        self.cutoff_hz = float(cutoff_hz)
+        self.sample_time = float(sample_time)
+        self.alpha = math.exp(-2.0 * math.pi * self.cutoff_hz * self.sample_time)
+        self.y = float(initial)
+
+    def reset(self, value: float = 0.0) -> None:
+        """Set the filter output (and state) to ``value``."""
+        self.y = float(value)
+
+    def step(self, u: float) -> float:
+        """Filter one sample and return the output."""
+        self.y = self.alpha * self.y + (1.0 - self.alpha) * u
+        return self.y

@@ -1,0 +1,147 @@
+"""LuGre friction model (eqs. 1.1-1.5, 3.12-3.17, 5.4) as pure functions.
+
+Two state conventions appear in the thesis and both are used here:
+
+* original form (eqs. 1.1-1.4): bristle deflection ``z`` in rad,
+  ``dz/dt = v - σ0 |v|/g(v) z`` and ``F = σ0 z + σ1(v) dz/dt + F_v v``;
+* Freidovich form (eqs. 3.12-3.15): ``z_F = σ0 z`` in Nm,
+  ``(1/σ0) dz_F/dt = v - |v|/g(v) z_F`` and ``F = z_F + σ1(v) (1/σ0) dz_F/dt + F_v v``.
+
+The Freidovich form is the one carried on the wire (FrictionEstimate.z) because its state has
+the magnitude of a torque, which is numerically kinder (section 3.1.4).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import FrictionParams
+
+
+def stribeck_level(v: float, p: FrictionParams) -> float:
+    """Steady-state friction level g(v) of eq. 3.14 [Nm], asymmetric in the sign of v.
+
+    ``g(v) = F_c± + (F_s± - F_c±) exp(-(v/v_s)²)``; at v = 0 the mean of the two one-sided limits,
+    i.e. ``(F_s+ + F_s-)/2``.
+    """
+    if v > 0.0:
+        return p.F_c_pos + (p.F_s_pos - p.F_c_pos) * math.exp(-(v / p.v_s) ** 2)
+    if v < 0.0:
+        return p.F_c_neg + (p.F_s_neg - p.F_c_neg) * math.exp(-(v / p.v_s) ** 2)
+    return 0.5 * (p.F_s_pos + p.F_s_neg)
+
+
+def damping(v: float, p: FrictionParams) -> float:
+    """Velocity-dependent damping σ1(v) = σ1 exp(-|v/v_d|^δ_d) [Nm s/rad] (eq. 5.4; δ_d = 2: 1.4)."""
+    return p.sigma_1 * math.exp(-abs(v / p.v_d) ** p.delta_d)
+
+
+def viscous(v: float, p: FrictionParams) -> float:
+    """Viscous term F_v± v [Nm] with the coefficient of the direction of motion (eq. 1.2)."""
+    return (p.F_v_pos if v >= 0.0 else p.F_v_neg) * v
+
+
+def freidovich_rate(z_nm: float, v: float, p: FrictionParams) -> float:
+    """Right-hand side of eq. 3.12 divided by σ0: ``(1/σ0) dz_F/dt = v - |v|/g(v) z_F`` [rad/s]."""
+    return v - abs(v) / stribeck_level(v, p) * z_nm
+
+
+def lugre_force_freidovich(z_nm: float, v: float, p: FrictionParams, extra_rate: float = 0.0) -> float:
+    """Friction torque of eq. 3.13 from the Freidovich state [Nm].
+
+    ``extra_rate`` is an observer injection K [rad/s] added to ``(1/σ0) dz_F/dt`` (eq. 5.1), so
+    the direct term sees the same state derivative that drives the state.
+    """
+    return z_nm + damping(v, p) * (freidovich_rate(z_nm, v, p) + extra_rate) + viscous(v, p)
+
+
+def exact_linear_step(z: float, a: float, b: float, dt: float) -> float:
+    """Exact solution over ``dt`` of ``dz/dt = b - a z`` with a, b held (eqs. 3.16, 3.17).
+
+    ``z+ = e^{-a dt} z + b/a (1 - e^{-a dt})`` for a != 0 and ``z+ = z + b dt`` for a = 0. The
+    form with ``expm1`` keeps full precision when ``a dt`` is tiny.
+    """
+    if a == 0.0:
+        return z + b * dt
+    decay = -math.expm1(-a * dt)  # 1 - e^{-a dt}, exact for small a dt
+    return z - decay * z + b / a * decay
+
+
+def lugre_freidovich_step(z_nm: float, v: float, p: FrictionParams, dt: float,
+                          extra_rate: float = 0.0) -> float:
+    """Advance the Freidovich state one sample with v (and K) held: eqs. 3.16/3.17 [Nm].
+
+    ``a_k = σ0 |v_k| / g(v_k)``, ``b_k = σ0 (v_k + K_k)``.
+    """
+    a = p.sigma_0 * abs(v) / stribeck_level(v, p)
+    return exact_linear_step(z_nm, a, p.sigma_0 * (v + extra_rate), dt)
+
+
+def lugre_euler_step(z_nm: float, v: float, p: FrictionParams, dt: float) -> float:
+    """Forward-Euler step of eq. 3.12 (the scheme section 3.1.4 warns against) [Nm].
+
+    ``z+ = z + dt σ0 (v - |v|/g(v) z)``; unstable once ``σ0 |v|/g(v) · dt > 2``.
+    """
+    return z_nm + dt * p.sigma_0 * freidovich_rate(z_nm, v, p)
+
+
+def lugre_rhs_original(z_rad: float, v: float, p: FrictionParams) -> float:
+    """Eq. 1.1 in the original form: ``dz/dt = v - σ0 |v|/g(v) z`` [rad/s]."""
+    return v - p.sigma_0 * abs(v) / stribeck_level(v, p) * z_rad
+
+
+def lugre_force_original(z_rad: float, v: float, p: FrictionParams) -> float:
+    """Eq. 1.2 in the original form: ``F = σ0 z + σ1(v) dz/dt + F_v v`` [Nm]."""
+    return p.sigma_0 * z_rad + damping(v, p) * lugre_rhs_original(z_rad, v, p) + viscous(v, p)
+
+
+def steady_state_force(v: np.ndarray | float, p: FrictionParams) -> np.ndarray:
+    """Steady-state friction at constant velocity, eq. 4.8: ``g(v) sgn(v) + F_v v`` [Nm]."""
+    v_arr = np.asarray(v, dtype=float)
+    pos = v_arr > 0
+    neg = v_arr < 0
+    g = np.where(pos, p.F_c_pos + (p.F_s_pos - p.F_c_pos) * np.exp(-(v_arr / p.v_s) ** 2),
+                 p.F_c_neg + (p.F_s_neg - p.F_c_neg) * np.exp(-(v_arr / p.v_s) ** 2))
+    f_v = np.where(v_arr >= 0, p.F_v_pos, p.F_v_neg)
+    return np.where(pos, g, 0.0) - np.where(neg, g, 0.0) + f_v * v_arr
+
+
+def passivity_bound(p: FrictionParams, side: str = 'pos') -> float:
+    """Largest damping that keeps the LuGre map v -> F passive, eq. 1.5 [Nm s/rad].
+
+    Barabanov and Ortega's condition ``1/F_c <= (1/F_s)(1 + F_v/σ1)`` is, solved for σ1,
+    ``σ1 <= F_v F_c / (F_s - F_c)`` (infinite when F_s = F_c). The thesis text prints the
+    right-hand side with 1/F_c, which would make the condition empty; 1/F_s is the published form.
+    """
+    f_c = getattr(p, f'F_c_{side}')
+    f_s = getattr(p, f'F_s_{side}')
+    f_v = getattr(p, f'F_v_{side}')
+    if f_s == f_c:
+        return math.inf
+    return f_v * f_c / (f_s - f_c)
+
+
+def passivity_report(p: FrictionParams, velocities: np.ndarray) -> dict[str, np.ndarray]:
+    """Where eq. 1.5 holds with the velocity-dependent damping σ1(v) in place of σ1.
+
+    Returns the velocity grid, σ1(v), the bound of the direction of each velocity and a boolean
+    ``passive`` per velocity. With Table C.2 the condition fails at small |v| (section 4.2.5) and
+    holds once σ1(v) has decayed.
+    """
+    v = np.asarray(velocities, dtype=float)
+    sigma1 = p.sigma_1 * np.exp(-np.abs(v / p.v_d) ** p.delta_d)
+    bound = np.where(v >= 0, passivity_bound(p, 'pos'), passivity_bound(p, 'neg'))
+    return {'velocity': v, 'sigma_1_v': sigma1, 'bound': bound, 'passive': sigma1 <= bound}
+
+
+def dissipativity_report(p: FrictionParams, velocities: np.ndarray) -> dict[str, np.ndarray]:
+    """Where the state equation is dissipative: ``0 <= σ1(v) <= 4 σ0 g(v)/|v|`` (section 5.2)."""
+    v = np.asarray(velocities, dtype=float)
+    sigma1 = p.sigma_1 * np.exp(-np.abs(v / p.v_d) ** p.delta_d)
+    g = np.array([stribeck_level(float(x), p) for x in v])
+    with np.errstate(divide='ignore'):
+        bound = np.where(v == 0.0, np.inf, 4.0 * p.sigma_0 * g / np.abs(v))
+    return {'velocity': v, 'sigma_1_v': sigma1, 'bound': bound,
+            'dissipative': (sigma1 >= 0.0) & (sigma1 <= bound)}

@@ -1,0 +1,1 @@
+"""furuta_hw_bridge: Bridge between the topic contract and a real Furuta pendulum over a serial line."""

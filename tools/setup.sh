@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# One idempotent setup of furuta_ws: system tools, .venv with the pinned ROS 2 Jazzy wheels,
+# colcon build of src/ into install/, and the environment script env.sh.
+#
+#   bash tools/setup.sh            (what `make setup` runs; `make demo` and `make test` run it first)
+#
+# Re-running is cheap: pip runs only when requirements.txt changed, colcon rebuilds incrementally.
+set -euo pipefail
+
+started=$(date +%s.%N)
+ws="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$ws/.venv"
+cd "$ws"
+
+say() { printf '[setup] %s\n' "$*"; }
+die() { printf '[setup] error: %s\n' "$*" >&2; exit 1; }
+
+is_root() { [ "$(id -u)" = 0 ]; }
+
+apt_updated=0
+apt_install() {
+    # Install Debian/Ubuntu packages when we may; otherwise say exactly what is missing.
+    if ! is_root; then
+        die "missing system packages: $*. Run as root, or: sudo apt-get install -y $*"
+    fi
+    command -v apt-get >/dev/null || die "missing system packages ($*) and no apt-get on this machine"
+    if [ "$apt_updated" = 0 ]; then
+        say "apt-get update"
+        DEBIAN_FRONTEND=noninteractive apt-get update -qq
+        apt_updated=1
+    fi
+    say "apt-get install $*"
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
+}
+
+# --- 1. system tools: CPython 3.11 (the wheels are cp311 only), cmake, make, a C++ compiler ------
+python="${FURUTA_PYTHON:-}"
+if [ -z "$python" ]; then
+    python="$(command -v python3.11 || true)"
+fi
+if [ -z "$python" ]; then
+    apt_install python3.11 python3.11-venv python3.11-dev
+    python="$(command -v python3.11)" || die "python3.11 not found after installing it"
+fi
+"$python" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version' \
+    || die "$python is not CPython 3.11 (the ROS 2 Jazzy wheels are cp311 only); set FURUTA_PYTHON"
+"$python" -c 'import venv, ensurepip' 2>/dev/null || apt_install python3.11-venv
+"$python" - <<'EOF' 2>/dev/null || apt_install python3.11-dev
+import os, sysconfig
+assert os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h"))
+EOF
+missing=()
+command -v cmake >/dev/null || missing+=(cmake)
+command -v make >/dev/null || missing+=(make)
+command -v c++ >/dev/null || missing+=(g++)
+if [ "${#missing[@]}" -gt 0 ]; then
+    apt_install "${missing[@]}"
+fi
+
+# --- 2. the virtual environment with the pinned wheels -------------------------------------------
+if [ ! -x "$venv/bin/python" ]; then
+    say "creating $venv"
+    "$python" -m venv "$venv"
+fi
+req_hash="$(sha256sum requirements.txt | cut -d' ' -f1)"
+stamp="$venv/.furuta_requirements.sha256"
+if [ "$(cat "$stamp" 2>/dev/null || true)" != "$req_hash" ]; then
+    say "pip install -r requirements.txt"
+    "$venv/bin/python" -m pip install --quiet --upgrade pip
+    "$venv/bin/python" -m pip install --quiet -r requirements.txt
+    echo "$req_hash" > "$stamp"
+else
+    say "requirements unchanged, pip skipped"
+fi
+
+# --- 3. repair the wheels' CMake exports -----------------------------------------------------------
+# About twenty exported CMake files hard-code the build farm's Python and numpy include paths
+# (../shared/notes/ros2-from-pip.md); point them at this venv's interpreter so rosidl can build.
+"$venv/bin/python" - "$venv" <<'EOF'
+import pathlib, sys, sysconfig
+import numpy
+venv = pathlib.Path(sys.argv[1])
+farm_py = "/opt/python/cp311-cp311/include/python3.11"
+farm_np = "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include"
+here_py = sysconfig.get_paths()["include"]
+here_np = numpy.get_include()
+fixed = 0
+for path in (venv / "share").glob("*/cmake/*.cmake"):
+    text = path.read_text()
+    if farm_py in text or farm_np in text:
+        path.write_text(text.replace(farm_np, here_np).replace(farm_py, here_py))
+        fixed += 1
+if fixed:
+    print(f"[setup] repaired {fixed} CMake export files")
+EOF
+
+# --- 4. colcon build of the workspace into install/ ------------------------------------------------
+mkdir -p "$ws/log"
+say "colcon build"
+(
+    export AMENT_PREFIX_PATH="$venv"
+    export CMAKE_PREFIX_PATH="$venv"
+    export PATH="$venv/bin:$PATH"
+    "$venv/bin/colcon" --log-base "$ws/log" build \
+        --base-paths "$ws/src" --build-base "$ws/build" --install-base "$ws/install" \
+        --merge-install \
+        --event-handlers console_cohesion- summary- status- \
+        --cmake-args -DBUILD_TESTING=OFF "-DPython3_EXECUTABLE=$venv/bin/python" \
+        > "$ws/log/colcon_build.out" 2>&1 \
+        || { tail -n 60 "$ws/log/colcon_build.out" >&2; die "colcon build failed (log/colcon_build.out)"; }
+)
+
+# --- 5. environment script and the `furuta` command -------------------------------------------------
+pyver="$("$venv/bin/python" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')"
+cat > "$ws/env.sh" <<EOF
+# furuta_ws environment, written by tools/setup.sh. Source it: . env.sh
+export FURUTA_WS="$ws"
+export VIRTUAL_ENV="$venv"
+export PATH="$venv/bin:\$PATH"
+export AMENT_PREFIX_PATH="$ws/install:$venv"
+export CMAKE_PREFIX_PATH="$ws/install:$venv"
+export PYTHONPATH="$ws/install/lib/$pyver/site-packages\${PYTHONPATH:+:\$PYTHONPATH}"
+export LD_LIBRARY_PATH="$ws/install/lib:$venv/lib\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}"
+# Fast DDS is the only RMW the wheels ship; discovery stays on this machine (no multicast out).
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# A child must re-run the wheels' bootstrapper unless it inherits LD_LIBRARY_PATH as well.
+unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
+EOF
+cat > "$venv/bin/furuta" <<EOF
+#!/usr/bin/env bash
+# The furuta command-line tool (furuta_bench.cli) with the workspace environment.
+. "$ws/env.sh"
+exec "$venv/bin/python" -m furuta_bench.cli "\$@"
+EOF
+chmod +x "$venv/bin/furuta"
+
+elapsed=$(awk -v a="$started" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+say "done in ${elapsed} s: . env.sh  (or .venv/bin/furuta --help)"
