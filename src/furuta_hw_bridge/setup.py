@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'frame_tool = furuta_hw_bridge.frame_tool:main',
         ],
     },
 )

@@ -1,1 +1,1 @@
-"""furuta_bench: Test cycles, recording, replay and offline scoring of friction-compensation experiments, and the furuta command-line tool."""
+"""furuta_bench: Test cycles, recording, replay, offline scoring and the furuta command-line tool."""

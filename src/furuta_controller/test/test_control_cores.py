@@ -85,7 +85,7 @@ def test_high_gain_observer_recovers_velocities() -> None:
     x = np.array([0.0, 0.0, 0.1, 0.0])
     obs = HighGainObserver(P, T, x0=x - np.array([0, 0, -0.1, 0]))
     errors = []
-    for k in range(20000):
+    for _ in range(20000):
         u = lq.torque(x, np.zeros(4))
         est = obs.step(x[0], x[2], u)
         errors.append(np.abs(est - x))

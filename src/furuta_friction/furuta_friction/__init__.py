@@ -1,1 +1,1 @@
-"""furuta_friction: Friction models and estimators of the thesis (Coulomb variants, Dahl, LuGre continuous, Freidovich-discretised and Euler, closed-loop LuGre observers) as pure-Python cores, and the friction_estimator node."""
+"""furuta_friction: Friction models and estimators of the thesis, as pure-Python cores."""

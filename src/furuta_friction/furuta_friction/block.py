@@ -90,7 +90,7 @@ def simulate_block(*, controller: BlockController, params: FrictionParams | None
     x, v, z, integ = sol.y
     x_ref = np.asarray(controller.reference(sol.t), dtype=float) * np.ones_like(sol.t)
     force = controller.kp * (x_ref - x) + controller.ki * integ
-    friction = np.array([lugre.lugre_force_original(zi, vi, p) for zi, vi in zip(z, v)])
+    friction = np.array([lugre.lugre_force_original(zi, vi, p) for zi, vi in zip(z, v, strict=True)])
     return BlockTape(t=sol.t, x=x, v=v, z=z, friction=friction, force=force, x_ref=x_ref)
 
 

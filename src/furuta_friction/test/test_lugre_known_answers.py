@@ -27,7 +27,7 @@ def radau_lugre_zoh(p: FrictionParams, v: np.ndarray) -> np.ndarray:
     forces = np.empty(len(v))
     for k, vk in enumerate(v):
         forces[k] = lugre.lugre_force_original(z, vk, p)
-        sol = solve_ivp(lambda t, s: [lugre.lugre_rhs_original(s[0], vk, p)], (0.0, T), [z],
+        sol = solve_ivp(lambda t, s, vk=vk: [lugre.lugre_rhs_original(s[0], vk, p)], (0.0, T), [z],
                         method='Radau', rtol=1e-10, atol=1e-12)
         z = sol.y[0, -1]
     return forces
@@ -57,7 +57,8 @@ def test_continuous_lugre_matches_radau_on_the_interpolated_trace() -> None:
     reference[0] = lugre.lugre_force_original(0.0, v[0], p)
     for k in range(1, len(v)):
         v0, v1 = v[k - 1], v[k]
-        sol = solve_ivp(lambda t, s: [lugre.lugre_rhs_original(s[0], v0 + (v1 - v0) * t / T, p)],
+        sol = solve_ivp(lambda t, s, v0=v0, v1=v1: [lugre.lugre_rhs_original(
+                            s[0], v0 + (v1 - v0) * t / T, p)],
                         (0.0, T), [z], method='Radau', rtol=1e-10, atol=1e-12)
         z = sol.y[0, -1]
         reference[k] = lugre.lugre_force_original(z, v1, p)
@@ -91,7 +92,7 @@ def ramp_force(v_d: float) -> tuple[np.ndarray, np.ndarray]:
     t = np.linspace(1.9, 2.2, 300001)  # v from -0.025 to +0.05
     v = -0.5 + 0.25 * t
     z = sol.sol(t)[0]
-    force = np.array([lugre.lugre_force_original(zi, vi, p) for zi, vi in zip(z, v)])
+    force = np.array([lugre.lugre_force_original(zi, vi, p) for zi, vi in zip(z, v, strict=True)])
     return v, force
 
 
@@ -151,7 +152,7 @@ def test_dahl_exponent_step_is_exact_for_held_velocity(exponent: float) -> None:
     z = 0.0
     for vk in v:
         dahl.step(vk)
-        sol = solve_ivp(lambda t, s: [vk * max(0.0, 1 - p.dahl_sigma_0 / p.dahl_F_c
+        sol = solve_ivp(lambda t, s, vk=vk: [vk * max(0.0, 1 - p.dahl_sigma_0 / p.dahl_F_c
                                                * math.copysign(1, vk) * s[0]) ** exponent],
                         (0.0, T), [z], method='Radau', rtol=1e-11, atol=1e-15)
         z = sol.y[0, -1]

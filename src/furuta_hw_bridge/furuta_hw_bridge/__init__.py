@@ -1,1 +1,1 @@
-"""furuta_hw_bridge: Bridge between the topic contract and a real Furuta pendulum over a serial line."""
+"""furuta_hw_bridge: Bridge between the topic contract and a real pendulum over a serial line."""

@@ -8,9 +8,16 @@ import pytest
 
 from furuta_friction.config import ConfigError
 from furuta_plant_sim.config import load_plant_params
-from furuta_plant_sim.model import (FurutaParams, PlantParameterError, accelerations,
-                                    linearization, pendulum_energy, rk4_step, state_derivative,
-                                    total_energy)
+from furuta_plant_sim.model import (
+    FurutaParams,
+    PlantParameterError,
+    accelerations,
+    linearization,
+    pendulum_energy,
+    rk4_step,
+    state_derivative,
+    total_energy,
+)
 
 P = FurutaParams()
 

@@ -1,0 +1,31 @@
+"""Shared fixtures of the workspace tests: the environment of env.sh and a DDS domain per test."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import pathlib
+
+import pytest
+
+WORKSPACE = pathlib.Path(__file__).resolve().parents[1]
+_domains = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A ROS_DOMAIN_ID for one test: distinct within a run, spread over runs by the PID.
+
+    Fast DDS maps domain d to UDP ports 7400 + 250 d + ...; ids up to 100 stay below 32768.
+    """
+    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for a ROS child process: env.sh's variables and a domain of its own."""
+    env = dict(os.environ)
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # let the child bootstrap its library path
+    env['ROS_DOMAIN_ID'] = str(next_domain_id())
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
