@@ -110,6 +110,10 @@ say "colcon build"
         || { tail -n 60 "$ws/log/colcon_build.out" >&2; die "colcon build failed (log/colcon_build.out)"; }
 )
 
+# numba's on-disk cache is keyed by the source file of each compiled function only, so a kernel
+# that changed in another module would be served stale: drop the caches of the install tree.
+find "$ws/install" \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null || true
+
 # --- 5. environment script and the `furuta` command -------------------------------------------------
 pyver="$("$venv/bin/python" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')"
 cat > "$ws/env.sh" <<EOF

@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 
-from furuta_plant_sim.model import FurutaParams, state_derivative
+from furuta_plant_sim.model import FurutaParams
+
+from .kernels import high_gain_observer_advance
 
 
 def high_gain_matrix(roots_arm: tuple[float, float] = (-1.0, -1.0),
@@ -59,15 +61,18 @@ class HighGainObserver:
         self.sample_time = float(sample_time)
         self.H = high_gain_matrix() if H is None else np.asarray(H, dtype=float)
         self.x_hat = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
+        self._dv = np.array(params.dynamics_vector)
 
     def reset(self, x0: np.ndarray) -> None:
         """Set the estimate."""
         self.x_hat = np.array(x0, dtype=float)
 
-    def step(self, phi: float, theta: float, control: float) -> np.ndarray:
-        """Return the estimate at t_k, then advance it to t_{k+1} with the innovation at t_k."""
-        estimate = self.x_hat.copy()
-        innovation = np.array([phi - estimate[0], theta - estimate[2]])
-        drift = state_derivative(estimate, control, 0.0, 0.0, self.params)
-        self.x_hat = estimate + self.sample_time * (drift + self.H @ innovation)
-        return estimate
+    @property
+    def estimate(self) -> np.ndarray:
+        """Estimate x̂ at the current sample (φ, φ̇, θ, θ̇)."""
+        return self.x_hat.copy()
+
+    def update(self, phi: float, theta: float, control: float) -> None:
+        """Advance x̂ one period with this sample's angles and control torque (no compensation)."""
+        high_gain_observer_advance(self.x_hat, float(phi), float(theta), float(control), self.H,
+                                   self._dv, self.sample_time)

@@ -87,8 +87,8 @@ def test_high_gain_observer_recovers_velocities() -> None:
     errors = []
     for _ in range(20000):
         u = lq.torque(x, np.zeros(4))
-        est = obs.step(x[0], x[2], u)
-        errors.append(np.abs(est - x))
+        errors.append(np.abs(obs.estimate - x))
+        obs.update(x[0], x[2], u)
         x = rk4_step(x, T, u, 0.0, 0.0, P)
     errors = np.array(errors)
     assert errors[0, 2] == pytest.approx(0.1)

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .params import FrictionParams
 
 
@@ -26,26 +27,17 @@ def stribeck_level(v: float, p: FrictionParams) -> float:
     ``g(v) = F_c± + (F_s± - F_c±) exp(-(v/v_s)²)``; at v = 0 the mean of the two one-sided limits,
     i.e. ``(F_s+ + F_s-)/2``.
     """
-    if v > 0.0:
-        return p.F_c_pos + (p.F_s_pos - p.F_c_pos) * math.exp(-(v / p.v_s) ** 2)
-    if v < 0.0:
-        return p.F_c_neg + (p.F_s_neg - p.F_c_neg) * math.exp(-(v / p.v_s) ** 2)
-    return 0.5 * (p.F_s_pos + p.F_s_neg)
+    return kernels.stribeck_level(float(v), p.vector)
 
 
 def damping(v: float, p: FrictionParams) -> float:
     """Velocity-dependent damping σ1(v) = σ1 exp(-|v/v_d|^δ_d) [Nm s/rad] (eq. 5.4; δ_d = 2: 1.4)."""
-    return p.sigma_1 * math.exp(-abs(v / p.v_d) ** p.delta_d)
+    return kernels.damping(float(v), p.vector)
 
 
 def viscous(v: float, p: FrictionParams) -> float:
     """Viscous term F_v± v [Nm] with the coefficient of the direction of motion (eq. 1.2)."""
-    return (p.F_v_pos if v >= 0.0 else p.F_v_neg) * v
-
-
-def freidovich_rate(z_nm: float, v: float, p: FrictionParams) -> float:
-    """Right-hand side of eq. 3.12 divided by σ0: ``(1/σ0) dz_F/dt = v - |v|/g(v) z_F`` [rad/s]."""
-    return v - abs(v) / stribeck_level(v, p) * z_nm
+    return kernels.viscous(float(v), p.vector)
 
 
 def lugre_force_freidovich(z_nm: float, v: float, p: FrictionParams, extra_rate: float = 0.0) -> float:
@@ -54,19 +46,7 @@ def lugre_force_freidovich(z_nm: float, v: float, p: FrictionParams, extra_rate:
     ``extra_rate`` is an observer injection K [rad/s] added to ``(1/σ0) dz_F/dt`` (eq. 5.1), so
     the direct term sees the same state derivative that drives the state.
     """
-    return z_nm + damping(v, p) * (freidovich_rate(z_nm, v, p) + extra_rate) + viscous(v, p)
-
-
-def exact_linear_step(z: float, a: float, b: float, dt: float) -> float:
-    """Exact solution over ``dt`` of ``dz/dt = b - a z`` with a, b held (eqs. 3.16, 3.17).
-
-    ``z+ = e^{-a dt} z + b/a (1 - e^{-a dt})`` for a != 0 and ``z+ = z + b dt`` for a = 0. The
-    form with ``expm1`` keeps full precision when ``a dt`` is tiny.
-    """
-    if a == 0.0:
-        return z + b * dt
-    decay = -math.expm1(-a * dt)  # 1 - e^{-a dt}, exact for small a dt
-    return z - decay * z + b / a * decay
+    return kernels.lugre_force(float(z_nm), float(v), p.vector, float(extra_rate))
 
 
 def lugre_freidovich_step(z_nm: float, v: float, p: FrictionParams, dt: float,
@@ -75,8 +55,7 @@ def lugre_freidovich_step(z_nm: float, v: float, p: FrictionParams, dt: float,
 
     ``a_k = σ0 |v_k| / g(v_k)``, ``b_k = σ0 (v_k + K_k)``.
     """
-    a = p.sigma_0 * abs(v) / stribeck_level(v, p)
-    return exact_linear_step(z_nm, a, p.sigma_0 * (v + extra_rate), dt)
+    return kernels.lugre_exact_step(float(z_nm), float(v), p.vector, float(dt), float(extra_rate))
 
 
 def lugre_euler_step(z_nm: float, v: float, p: FrictionParams, dt: float) -> float:
@@ -84,7 +63,7 @@ def lugre_euler_step(z_nm: float, v: float, p: FrictionParams, dt: float) -> flo
 
     ``z+ = z + dt σ0 (v - |v|/g(v) z)``; unstable once ``σ0 |v|/g(v) · dt > 2``.
     """
-    return z_nm + dt * p.sigma_0 * freidovich_rate(z_nm, v, p)
+    return kernels.lugre_euler_step(float(z_nm), float(v), p.vector, float(dt))
 
 
 def lugre_rhs_original(z_rad: float, v: float, p: FrictionParams) -> float:

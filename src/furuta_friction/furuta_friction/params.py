@@ -13,6 +13,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 
 class FrictionParameterError(ValueError):
     """A friction parameter was refused; names the parameter and the value."""
@@ -110,6 +112,14 @@ class FrictionParams:
                     f'F_s_{side}', f_s, f'must be >= F_c_{side} = {f_c!r} (stiction below Coulomb)')
             if f_s <= 0.0:
                 raise FrictionParameterError(f'F_s_{side}', f_s, 'must be > 0')
+        vector = np.array([getattr(self, f.name) for f in dataclasses.fields(self)], dtype=float)
+        vector.flags.writeable = False
+        object.__setattr__(self, '_vector', vector)
+
+    @property
+    def vector(self) -> np.ndarray:
+        """All parameters as a read-only float vector in field order (the kernels' ``pv``)."""
+        return self._vector
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from . import kernels
+
 GRAVITY = 9.81  # [m/s²]
 
 
@@ -83,6 +85,14 @@ class FurutaParams:
             object.__setattr__(self, field.name, float(value))
         if self.J_P < 0.0:
             raise PlantParameterError('J_P', self.J_P, 'must be >= 0')
+        vector = np.array([self.C1, self.C2, self.C3, self.J, self.R, self.g])
+        vector.flags.writeable = False
+        object.__setattr__(self, '_dynamics_vector', vector)
+
+    @property
+    def dynamics_vector(self) -> np.ndarray:
+        """(C1, C2, C3, J, R, g): what eqs. 2.25/2.26 need, for the kernels (read-only)."""
+        return self._dynamics_vector
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> FurutaParams:
@@ -149,17 +159,9 @@ def accelerations(x: np.ndarray | tuple[float, ...], motor_torque: float, arm_fr
     p : FurutaParams
         Plant parameters.
     """
-    _, phi_dot, theta, theta_dot = x[0], x[1], x[2], x[3]
-    s, c = math.sin(theta), math.cos(theta)
-    C1, C2, R = p.C1, p.C2, p.R
-    arm = -2.0 * C1 * phi_dot * theta_dot * s * c - C2 * R * theta_dot ** 2 * s \
-        + motor_torque - arm_friction
-    pend = C1 * phi_dot ** 2 * s * c + p.g * C2 * s - pendulum_friction
-    inertia_arm = C1 * s * s + p.C3 + p.J
-    den = C1 * inertia_arm - (C2 * R * c) ** 2
-    phi_ddot = (C1 * arm + C2 * R * c * pend) / den
-    theta_ddot = (inertia_arm * pend + C2 * R * c * arm) / den
-    return phi_ddot, theta_ddot
+    return kernels.accelerations(float(x[1]), float(x[2]), float(x[3]),
+                                 float(motor_torque - arm_friction), float(pendulum_friction),
+                                 p.dynamics_vector)
 
 
 def state_derivative(x: np.ndarray, motor_torque: float, arm_friction: float,

@@ -1,0 +1,299 @@
+"""In-process lockstep runner: the whole loop at the control rate (10 kHz by default).
+
+Per control period T, in this order (the node graph's order too):
+
+1. sensor model: true state -> measured state (noise, quantisation, velocity source, the
+   structural mode on θ);
+2. observer: the high-gain estimate at t_k;
+3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
+4. friction estimator: F_F at t_k, state advanced;
+5. torque = controller + F_F, low-pass (250 Hz), clamp to ±u_max/k_u: the arm_torque command;
+6. observer update with this sample's angles and the controller torque without compensation;
+7. actuator (delay, lag, gain error) -> applied torque, held over the period (ZOH);
+8. plant integrated to t_{k+1} (kernels.plant_advance: integrating-factor RK4).
+
+Two backends step the same kernels: ``'compiled'`` runs the loop itself under numba; ``'python'``
+steps the core objects the nodes use (FurutaPlant, HighGainObserver, the estimator classes,
+LQDesign, FirstOrderLowPass, SwingUpController). They are tested equal; ``'auto'`` picks
+``'compiled'`` unless the scenario swings up (the swing-up law runs in Python only).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import numpy as np
+
+from furuta_controller.filters import FirstOrderLowPass
+from furuta_controller.kernels import high_gain_observer_advance
+from furuta_controller.lq import design_lq
+from furuta_controller.observer import HighGainObserver, high_gain_matrix
+from furuta_controller.swingup import SwingUpController
+from furuta_friction import kernels as fk
+from furuta_friction._jit import njit
+from furuta_friction.estimators import make_estimator, model_code
+from furuta_plant_sim import kernels as pk
+from furuta_plant_sim.plant import FurutaPlant
+
+from .scenario import Scenario
+
+#: fewest plant sub-steps per period; more are taken while slipping (kernels.substeps_for)
+MIN_SUBSTEPS = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Tape:
+    """Time histories of one run, one row per control period t_k = k T.
+
+    Attributes
+    ----------
+    t : (n,) [s]
+    true_state, measured_state, estimated_state, reference : (n, 4)
+        (φ, φ̇, θ, θ̇) [rad, rad/s]: plant, sensors, high-gain observer, reference.
+    control_torque : (n,)
+        Controller torque without compensation [Nm].
+    friction_estimate, friction_z, velocity_used : (n,)
+        Estimator output F_F [Nm], its state [Nm] and the velocity it used [rad/s].
+    arm_torque : (n,)
+        Command: controller + F_F, filtered and clamped [Nm] (/furuta/arm_torque).
+    applied_torque : (n,)
+        Torque the motor applied over [t_k, t_k+1) [Nm] (/furuta/applied_torque).
+    plant_friction : (n,)
+        The plant's arm friction at t_k [Nm].
+    substeps : (n,)
+        Integration sub-steps taken in the period.
+    scenario : Scenario
+        What was run.
+    """
+
+    t: np.ndarray
+    true_state: np.ndarray
+    measured_state: np.ndarray
+    estimated_state: np.ndarray
+    reference: np.ndarray
+    control_torque: np.ndarray
+    friction_estimate: np.ndarray
+    friction_z: np.ndarray
+    velocity_used: np.ndarray
+    arm_torque: np.ndarray
+    applied_torque: np.ndarray
+    plant_friction: np.ndarray
+    substeps: np.ndarray
+    scenario: Scenario
+
+    def window(self) -> slice:
+        """Samples of the cycle's evaluation window [start, start + duration)."""
+        cycle = self.scenario.cycle
+        i0 = int(round(cycle.start / self.scenario.sample_time))
+        i1 = int(round((cycle.start + cycle.duration) / self.scenario.sample_time))
+        return slice(i0, min(i1, len(self.t)))
+
+
+def reference_table(scenario: Scenario) -> np.ndarray:
+    """Reference state (n, 4) at every sample: zero before the cycle starts."""
+    n = scenario.n_samples
+    t = np.arange(n) * scenario.sample_time
+    ref = np.zeros((n, 4))
+    active = t >= scenario.cycle.start - 0.5 * scenario.sample_time
+    phi, phi_dot = scenario.cycle.reference.evaluate(t[active] - scenario.cycle.start)
+    ref[active, 0] = phi
+    ref[active, 1] = phi_dot
+    return ref
+
+
+def noise_table(scenario: Scenario) -> np.ndarray:
+    """Measurement noise (n, 4), reproducible from the scenario's seed."""
+    rng = np.random.default_rng(scenario.seed)
+    return rng.standard_normal((scenario.n_samples, 4)) * np.asarray(scenario.sensor.noise_std)
+
+
+def _alpha(cutoff_hz: float, T: float) -> float:
+    return math.exp(-2.0 * math.pi * cutoff_hz * T) if cutoff_hz > 0 else 0.0
+
+
+@njit
+def _quantize(x: float, q: float) -> float:
+    if q <= 0.0:
+        return x
+    return q * math.floor(x / q + 0.5)
+
+
+@njit
+def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.ndarray,
+                  ev: np.ndarray, min_substeps: int, quantization: float, noise: np.ndarray,
+                  analog: bool, analog_alpha: float, H: np.ndarray, x_hat: np.ndarray,
+                  K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
+                  est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
+                  lag_alpha: float, gain: float, xref: np.ndarray, out: np.ndarray,
+                  out_state: np.ndarray) -> None:
+    """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4)."""
+    work = np.zeros((6, y.shape[0]))
+    est_state = np.zeros(fk.N_STATE)
+    delay_line = np.zeros(delay + 1)
+    filt_phi_dot = y[pk.PHI_DOT]
+    filt_theta_dot = y[pk.THETA_DOT] + y[pk.Q_DOT]
+    u_filtered = 0.0
+    lagged = 0.0
+    x_meas = np.zeros(4)
+    x_ctrl = np.zeros(4)
+    for k in range(n):
+        t = k * T
+        # 1. sensors
+        filt_phi_dot = analog_alpha * filt_phi_dot + (1.0 - analog_alpha) * y[pk.PHI_DOT]
+        filt_theta_dot = analog_alpha * filt_theta_dot + (1.0 - analog_alpha) * (
+            y[pk.THETA_DOT] + y[pk.Q_DOT])
+        x_meas[0] = _quantize(y[pk.PHI] + noise[k, 0], quantization)
+        x_meas[2] = _quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], quantization)
+        if analog:
+            x_meas[1] = filt_phi_dot + noise[k, 1]
+            x_meas[3] = filt_theta_dot + noise[k, 3]
+        else:
+            x_meas[1] = y[pk.PHI_DOT] + noise[k, 1]
+            x_meas[3] = y[pk.THETA_DOT] + y[pk.Q_DOT] + noise[k, 3]
+        # 2.-3. observer estimate and controller state, LQ
+        u_ctrl = 0.0
+        for i in range(4):
+            x_ctrl[i] = x_hat[i] if observed[i] else x_meas[i]
+            u_ctrl -= K[i] * (x_ctrl[i] - xref[k, i])
+        # 4. friction estimate
+        v_est = x_meas[1] if est_uses_measured else x_ctrl[1]
+        friction = fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
+                                     x_ctrl[1] - xref[k, 1], fv_est, T)
+        # 5. command
+        u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction)
+        command = max(-torque_limit, min(torque_limit, u_filtered))
+        # record before the states move on
+        for i in range(4):
+            out_state[k, 0, i] = y[i]
+            out_state[k, 1, i] = x_meas[i]
+            out_state[k, 2, i] = x_hat[i]
+            out_state[k, 3, i] = xref[k, i]
+        # 6. observer update
+        high_gain_observer_advance(x_hat, x_meas[0], x_meas[2], u_ctrl, H, dv, T)
+        # 7. actuator
+        for i in range(delay, 0, -1):
+            delay_line[i] = delay_line[i - 1]
+        delay_line[0] = command
+        lagged = lag_alpha * lagged + (1.0 - lag_alpha) * delay_line[delay]
+        applied = gain * lagged
+        out[k, 0] = u_ctrl
+        out[k, 1] = friction
+        out[k, 2] = est_state[fk.Z_NM]
+        out[k, 3] = v_est
+        out[k, 4] = command
+        out[k, 5] = applied
+        # 8. plant (returns the sub-steps and the friction at t_k)
+        out[k, 7], out[k, 6] = pk.plant_advance(y, t, T, min_substeps, applied, dv, fv_plant, ev,
+                                                work)
+
+
+def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray) -> Tape:
+    n = scenario.n_samples
+    return Tape(t=np.arange(n) * scenario.sample_time, true_state=states[:, 0],
+                measured_state=states[:, 1], estimated_state=states[:, 2], reference=states[:, 3],
+                control_torque=out[:, 0], friction_estimate=out[:, 1], friction_z=out[:, 2],
+                velocity_used=out[:, 3], arm_torque=out[:, 4], applied_torque=out[:, 5],
+                plant_friction=out[:, 6], substeps=out[:, 7].astype(int), scenario=scenario)
+
+
+def _simulate_compiled(s: Scenario) -> Tape:
+    n, T = s.n_samples, s.sample_time
+    y = np.zeros(pk.N_PLANT_STATE)
+    y[:4] = s.initial_state
+    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
+                   R=s.controller.R, sample_time=T)
+    obs = s.observer
+    H = high_gain_matrix(obs.roots_arm, obs.roots_pendulum, obs.eps_arm, obs.eps_pendulum)
+    x_hat = np.asarray(s.initial_state) + np.asarray(obs.initial_error)
+    lag = s.effects.actuator_lag
+    out = np.zeros((n, 8))
+    states = np.zeros((n, 4, 4))
+    _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
+                  s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
+                  s.sensor.velocity == 'analog_filter', _alpha(s.sensor.analog_filter_hz, T), H,
+                  x_hat, lq.K, np.array(s.controller.observed, dtype=np.bool_),
+                  _alpha(s.controller.filter_hz, T), s.plant.torque_limit,
+                  model_code(s.estimator.model), np.array(s.estimator.params.vector),
+                  s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
+                  math.exp(-T / lag) if lag > 0 else 0.0, 1.0 + s.effects.motor_gain_error,
+                  reference_table(s), out, states)
+    return _tape(s, out, states)
+
+
+def _simulate_python(s: Scenario) -> Tape:
+    """The same loop over the core objects (the reference the compiled loop is tested against)."""
+    n, T = s.n_samples, s.sample_time
+    plant = FurutaPlant(s.plant, s.plant_friction, s.effects, x0=s.initial_state,
+                        min_substeps=MIN_SUBSTEPS)
+    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
+                   R=s.controller.R, sample_time=T)
+    controller = SwingUpController(s.plant, lq) if s.controller.swing_up else lq
+    obs = s.observer
+    observer = HighGainObserver(s.plant, T, high_gain_matrix(obs.roots_arm, obs.roots_pendulum,
+                                                             obs.eps_arm, obs.eps_pendulum),
+                                x0=np.asarray(s.initial_state) + np.asarray(obs.initial_error))
+    estimator = make_estimator(s.estimator.model, s.estimator.params, T)
+    analog = s.sensor.velocity == 'analog_filter'
+    arm_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T, initial=plant.y[pk.PHI_DOT])
+    pend_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T,
+                                    initial=plant.y[pk.THETA_DOT] + plant.y[pk.Q_DOT])
+    command_filter = FirstOrderLowPass(s.controller.filter_hz, T) if s.controller.filter_hz > 0 \
+        else None
+    lag = FirstOrderLowPass(1.0 / (2 * math.pi * s.effects.actuator_lag), T) \
+        if s.effects.actuator_lag > 0 else None
+    delay_line = collections.deque([0.0] * (s.effects.actuator_delay + 1),
+                                   maxlen=s.effects.actuator_delay + 1)
+    noise, xref = noise_table(s), reference_table(s)
+    q = s.sensor.quantization
+    observed = np.array(s.controller.observed)
+    out = np.zeros((n, 8))
+    states = np.zeros((n, 4, 4))
+    for k in range(n):
+        y = plant.y
+        v_arm = arm_filter.step(y[pk.PHI_DOT])
+        v_pend = pend_filter.step(y[pk.THETA_DOT] + y[pk.Q_DOT])
+        x_meas = np.array([
+            _quantize(y[pk.PHI] + noise[k, 0], q),
+            (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
+            _quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q),
+            (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
+        x_hat = observer.estimate
+        x_ctrl = np.where(observed, x_hat, x_meas)
+        u_ctrl = controller.torque(x_ctrl, xref[k])
+        v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
+        friction = estimator.step(v_est, control=u_ctrl, position_error=x_ctrl[0] - xref[k, 0],
+                                  velocity_error=x_ctrl[1] - xref[k, 1])
+        u = u_ctrl + friction
+        u = command_filter.step(u) if command_filter else u
+        command = max(-s.plant.torque_limit, min(s.plant.torque_limit, u))
+        states[k] = (plant.state, x_meas, x_hat, xref[k])
+        observer.update(x_meas[0], x_meas[2], u_ctrl)
+        delay_line.appendleft(command)
+        lagged = lag.step(delay_line[-1]) if lag else delay_line[-1]
+        applied = (1.0 + s.effects.motor_gain_error) * lagged
+        out[k, :7] = (u_ctrl, friction, estimator.z, v_est, command, applied, plant.arm_friction())
+        out[k, 7] = plant.advance(applied, T)
+    return _tape(s, out, states)
+
+
+def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
+    """Run ``scenario`` in lockstep and return its tape.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run (furuta_bench.scenario; ``Scenario()`` is the thesis's chapter-5 setup).
+    backend : {'auto', 'compiled', 'python'}
+        See the module docstring.
+    """
+    if backend == 'auto':
+        backend = 'python' if scenario.controller.swing_up else 'compiled'
+    if backend == 'compiled':
+        if scenario.controller.swing_up:
+            raise ValueError("backend = 'compiled': the swing-up runs on the 'python' backend only")
+        return _simulate_compiled(scenario)
+    if backend == 'python':
+        return _simulate_python(scenario)
+    raise ValueError(f"backend = {backend!r}: must be 'auto', 'compiled' or 'python'")

@@ -1,0 +1,209 @@
+"""Scalar kernels of every friction model, shared by the estimator classes and the fast runner.
+
+The functions take plain floats and a parameter vector ``pv`` (``FrictionParams.vector``, fields in
+declaration order, indices below) so that numba can compile them; with ``NUMBA_DISABLE_JIT=1``
+they run as the plain Python they are written in. The estimator classes
+(:mod:`furuta_friction.estimators`) and the lockstep runner call these same functions, so there is
+one implementation of each equation. Equation numbers refer to the thesis.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+# parameter vector layout: the field order of FrictionParams
+(F_C_POS, F_C_NEG, F_S_POS, F_S_NEG, V_S, SIGMA_0, SIGMA_1, V_D, DELTA_D, F_V_POS, F_V_NEG,
+ DAHL_F_C, DAHL_SIGMA_0, DAHL_EXPONENT, DAHL_F_V, THRES_COUL_VEL, THRES_COUL_CONT,
+ COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2) = range(21)
+N_PARAMS = 21
+
+# model codes: the index in furuta_friction.estimators.MODEL_NAMES
+(NONE, COULOMB, COULOMB_STICTION, COULOMB_STRIBECK, COULOMB_VISCOUS, COULOMB_REGULARIZED, DAHL,
+ LUGRE, LUGRE_FREIDOVICH, LUGRE_EULER, OBSERVER_SHIRIAEV, OBSERVER_FREIDOVICH) = range(12)
+
+# estimator state vector layout
+Z_NM, V_PREV, HAS_PREV = range(3)
+N_STATE = 3
+LUGRE_SUBSTEPS = 16
+
+
+@njit
+def stribeck_level(v: float, pv: np.ndarray) -> float:
+    """g(v) of eq. 3.14 [Nm]: F_c± + (F_s± - F_c±) exp(-(v/v_s)²); mean of both limits at 0."""
+    if v > 0.0:
+        return pv[F_C_POS] + (pv[F_S_POS] - pv[F_C_POS]) * math.exp(-(v / pv[V_S]) ** 2)
+    if v < 0.0:
+        return pv[F_C_NEG] + (pv[F_S_NEG] - pv[F_C_NEG]) * math.exp(-(v / pv[V_S]) ** 2)
+    return 0.5 * (pv[F_S_POS] + pv[F_S_NEG])
+
+
+@njit
+def damping(v: float, pv: np.ndarray) -> float:
+    """σ1(v) = σ1 exp(-|v/v_d|^δ_d) [Nm s/rad] (eq. 5.4)."""
+    x = v / pv[V_D]
+    if pv[DELTA_D] == 2.0:  # eq. 1.4, the common case: a product instead of pow()
+        return pv[SIGMA_1] * math.exp(-x * x)
+    return pv[SIGMA_1] * math.exp(-abs(x) ** pv[DELTA_D])
+
+
+@njit
+def viscous(v: float, pv: np.ndarray) -> float:
+    """F_v± v [Nm] (eq. 1.2)."""
+    if v >= 0.0:
+        return pv[F_V_POS] * v
+    return pv[F_V_NEG] * v
+
+
+@njit
+def exact_linear_step(z: float, a: float, b: float, dt: float) -> float:
+    """Exact solution over dt of dz/dt = b - a z with a, b held (eqs. 3.16, 3.17)."""
+    if a == 0.0:
+        return z + b * dt
+    decay = -math.expm1(-a * dt)  # 1 - e^{-a dt} without cancellation for small a dt
+    return z - decay * z + b / a * decay
+
+
+@njit
+def freidovich_rate(z_nm: float, v: float, pv: np.ndarray) -> float:
+    """(1/σ0) dz_F/dt = v - |v|/g(v) z_F [rad/s] (eq. 3.12)."""
+    return v - abs(v) / stribeck_level(v, pv) * z_nm
+
+
+@njit
+def lugre_force(z_nm: float, v: float, pv: np.ndarray, extra_rate: float) -> float:
+    """F = z_F + σ1(v) ((1/σ0) dz_F/dt + K) + F_v± v [Nm] (eq. 3.13, with eq. 5.1's K)."""
+    return z_nm + damping(v, pv) * (freidovich_rate(z_nm, v, pv) + extra_rate) + viscous(v, pv)
+
+
+@njit
+def lugre_exact_step(z_nm: float, v: float, pv: np.ndarray, dt: float, extra_rate: float) -> float:
+    """Eqs. 3.16/3.17 with a_k = σ0|v_k|/g(v_k), b_k = σ0 (v_k + K_k) [Nm]."""
+    a = pv[SIGMA_0] * abs(v) / stribeck_level(v, pv)
+    return exact_linear_step(z_nm, a, pv[SIGMA_0] * (v + extra_rate), dt)
+
+
+@njit
+def lugre_euler_step(z_nm: float, v: float, pv: np.ndarray, dt: float) -> float:
+    """Forward Euler on eq. 3.12: z + dt σ0 (v - |v|/g z) [Nm]."""
+    return z_nm + dt * pv[SIGMA_0] * freidovich_rate(z_nm, v, pv)
+
+
+@njit
+def lugre_ramp_advance(z_nm: float, v0: float, v1: float, pv: np.ndarray, dt: float,
+                       substeps: int) -> float:
+    """Continuous LuGre over dt with v going linearly from v0 to v1 (first-order hold) [Nm].
+
+    ``substeps`` exact exponential steps at the sub-interval midpoint velocities; second order in
+    dt/substeps and unconditionally stable. State in the Freidovich form (σ0 z).
+    """
+    h = dt / substeps
+    z = z_nm
+    for j in range(substeps):
+        v_mid = v0 + (v1 - v0) * (j + 0.5) / substeps
+        a = pv[SIGMA_0] * abs(v_mid) / stribeck_level(v_mid, pv)
+        z = exact_linear_step(z, a, pv[SIGMA_0] * v_mid, h)
+    return z
+
+
+@njit
+def dahl_step(z_nm: float, v: float, pv: np.ndarray, dt: float) -> float:
+    """Dahl state (σ0 z, Nm) over dt with v held, exact for any exponent i (section 3.1.6).
+
+    With w = 1 - σ0 sgn(v) z / F_c: dw/dt = -c w^i, c = σ0 |v| / F_c; i = 1 is eq. 3.16 with
+    a = c; otherwise w+^(1-i) = w^(1-i) + (i - 1) c dt, clipped at w = 0 (saturated bristles).
+    """
+    if v == 0.0:
+        return z_nm
+    i = pv[DAHL_EXPONENT]
+    f_c = pv[DAHL_F_C]
+    c = pv[DAHL_SIGMA_0] * abs(v) / f_c
+    if i == 1.0:
+        return exact_linear_step(z_nm, c, pv[DAHL_SIGMA_0] * v, dt)
+    sign = 1.0 if v > 0.0 else -1.0
+    w = 1.0 - sign * z_nm / f_c
+    if w <= 0.0:
+        w_next = 0.0
+    else:
+        base = w ** (1.0 - i) + (i - 1.0) * c * dt
+        w_next = 0.0 if base <= 0.0 else base ** (1.0 / (1.0 - i))
+    return sign * (1.0 - w_next) * f_c
+
+
+@njit
+def coulomb_static(code: int, v: float, u: float, pv: np.ndarray) -> float:
+    """Static Coulomb maps, approach 1 of section 3.1.5 (Figs. 3.4, 3.5) [Nm].
+
+    Moving (|v| > thres_coul_vel): F_c± sgn(v) (plain, +stiction), g(v) sgn(v) (+Stribeck),
+    g(v) sgn(v) + F_v± v (+viscous). At rest: F_s± sgn(u) (F_c± for the plain map), 0 inside
+    the control dead zone |u| <= thres_coul_cont.
+    """
+    if abs(v) > pv[THRES_COUL_VEL]:
+        if code == COULOMB or code == COULOMB_STICTION:
+            return pv[F_C_POS] if v > 0.0 else -pv[F_C_NEG]
+        level = stribeck_level(v, pv)
+        force = level if v > 0.0 else -level
+        if code == COULOMB_VISCOUS:
+            force += viscous(v, pv)
+        return force
+    if abs(u) <= pv[THRES_COUL_CONT]:
+        return 0.0
+    if code == COULOMB:
+        return pv[F_C_POS] if u > 0.0 else -pv[F_C_NEG]
+    return pv[F_S_POS] if u > 0.0 else -pv[F_S_NEG]
+
+
+@njit
+def coulomb_regularized(v: float, pv: np.ndarray) -> float:
+    """Regularised Coulomb, approach 2 (Fig. 3.6): F_c± clip(v / coulomb_reg_vel, -1, 1) [Nm]."""
+    level = pv[F_C_POS] if v >= 0.0 else pv[F_C_NEG]
+    return level * max(-1.0, min(1.0, v / pv[COULOMB_REG_VEL]))
+
+
+@njit
+def observer_injection(code: int, v: float, position_error: float, velocity_error: float,
+                       pv: np.ndarray) -> float:
+    """Friction-observer gain K [rad/s]: eq. 5.2 (Shiriaev) or 5.3 (Freidovich); 0 otherwise."""
+    if code == OBSERVER_SHIRIAEV:
+        scale = -(pv[SIGMA_0] / pv[RHO_OBS1]) * (1.0 + pv[SIGMA_1] * abs(v) / stribeck_level(v, pv))
+        return scale * position_error
+    if code == OBSERVER_FREIDOVICH:
+        scale = -(pv[SIGMA_0] / pv[RHO_OBS2]) * (1.0 + pv[SIGMA_1] * abs(v) / stribeck_level(v, pv))
+        return scale * (position_error + pv[RHO2_OBS2] * velocity_error)
+    return 0.0
+
+
+@njit
+def estimator_step(code: int, state: np.ndarray, v: float, u: float, position_error: float,
+                   velocity_error: float, pv: np.ndarray, dt: float) -> float:
+    """One sample of the estimator ``code``: return F_F at t_k and advance ``state`` in place.
+
+    ``state`` is (z_F [Nm], previous velocity [rad/s], 1 if a previous velocity exists).
+    """
+    z = state[Z_NM]
+    if code == NONE:
+        return 0.0
+    if code <= COULOMB_VISCOUS:
+        return coulomb_static(code, v, u, pv)
+    if code == COULOMB_REGULARIZED:
+        return coulomb_regularized(v, pv)
+    if code == DAHL:
+        state[Z_NM] = dahl_step(z, v, pv, dt)
+        return z + pv[DAHL_F_V] * v
+    if code == LUGRE:
+        # the state is brought to t_k along the velocity ramp from the previous sample
+        if state[HAS_PREV] != 0.0:
+            z = lugre_ramp_advance(z, state[V_PREV], v, pv, dt, LUGRE_SUBSTEPS)
+        state[Z_NM] = z
+        state[V_PREV] = v
+        state[HAS_PREV] = 1.0
+        return lugre_force(z, v, pv, 0.0)
+    if code == LUGRE_EULER:
+        state[Z_NM] = lugre_euler_step(z, v, pv, dt)
+        return lugre_force(z, v, pv, 0.0)
+    k = observer_injection(code, v, position_error, velocity_error, pv)
+    state[Z_NM] = lugre_exact_step(z, v, pv, dt, k)
+    return lugre_force(z, v, pv, k)

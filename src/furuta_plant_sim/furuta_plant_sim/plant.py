@@ -1,0 +1,165 @@
+"""The simulated plant: mechanics, the arm joint's LuGre friction and the unmodelled effects.
+
+Used unchanged by the fast runner (furuta_bench.lockstep) and the plant_sim node; the equations
+are the kernels of :mod:`furuta_plant_sim.kernels`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from furuta_friction.params import FrictionParams
+
+from . import kernels
+from .model import FurutaParams, PlantParameterError
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantEffects:
+    """Effects of the plant that no estimator is told about; each off by default.
+
+    Attributes
+    ----------
+    position_friction_amplitude : float
+        A in ``(1 + A cos(n φ + ψ))`` scaling the arm friction [-] (section 4.2.1, 4.3).
+    position_friction_harmonic : float
+        n [1/rad]; 1 is once per revolution.
+    position_friction_phase : float
+        ψ [rad].
+    friction_drift_rate : float
+        r in ``(1 + r t)`` scaling the arm friction [1/s] (section 3.2.1: operation time).
+    motor_gain_error : float
+        e: the motor delivers ``(1 + e)`` times the torque asked for (an error in k_u, section 4.1).
+    actuator_delay : int
+        Extra delay of the applied torque [samples].
+    actuator_lag : float
+        Time constant of a first-order lag of the applied torque [s]; 0 is none.
+    pendulum_viscous : float
+        Viscous friction of the pendulum joint [Nm s/rad] (M_FP of eq. 2.23).
+    pendulum_coulomb : float
+        Coulomb friction of the pendulum joint [Nm], regularised over ±pendulum_coulomb_width.
+    pendulum_coulomb_width : float
+        [rad/s].
+    resonance_frequency : float
+        Structural mode seen by the θ sensor [Hz] (section 3.1.3: about 250 Hz).
+    resonance_damping : float
+        Damping ratio ζ of the mode.
+    resonance_gain : float
+        Excitation of the mode by the motor torque [rad/(s² Nm)]; 0 is off.
+    arm_friction : bool
+        False removes the arm friction altogether (frictionless plant).
+    """
+
+    position_friction_amplitude: float = 0.0
+    position_friction_harmonic: float = 1.0
+    position_friction_phase: float = 0.0
+    friction_drift_rate: float = 0.0
+    motor_gain_error: float = 0.0
+    actuator_delay: int = 0
+    actuator_lag: float = 0.0
+    pendulum_viscous: float = 0.0
+    pendulum_coulomb: float = 0.0
+    pendulum_coulomb_width: float = 1e-3
+    resonance_frequency: float = 250.0
+    resonance_damping: float = 0.02
+    resonance_gain: float = 0.0
+    arm_friction: bool = True
+
+    def __post_init__(self) -> None:
+        """Refuse values the plant cannot use, naming the field."""
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if field.name == 'arm_friction':
+                if not isinstance(value, bool):
+                    raise PlantParameterError(field.name, value, 'must be true or false')
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise PlantParameterError(field.name, value, 'must be a finite number')
+        for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
+                     'resonance_damping'):
+            if getattr(self, name) < 0:
+                raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
+        for name in ('pendulum_coulomb_width', 'resonance_frequency'):
+            if getattr(self, name) <= 0:
+                raise PlantParameterError(name, getattr(self, name), 'must be > 0')
+        if not float(self.actuator_delay).is_integer() or self.actuator_delay < 0:
+            raise PlantParameterError('actuator_delay', self.actuator_delay,
+                                      'must be a whole number of samples >= 0')
+        if self.position_friction_amplitude <= -1 or self.position_friction_amplitude >= 1:
+            raise PlantParameterError('position_friction_amplitude',
+                                      self.position_friction_amplitude, 'must be in (-1, 1)')
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> PlantEffects:
+        """Build from a mapping; unknown keys are refused by name."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in values:
+            if key not in known:
+                raise PlantParameterError(str(key), values[key], 'unknown plant effect')
+        return cls(**dict(values))
+
+    @property
+    def vector(self) -> np.ndarray:
+        """The kernels' effects vector (furuta_plant_sim.kernels layout)."""
+        return np.array([
+            self.position_friction_amplitude, self.position_friction_harmonic,
+            self.position_friction_phase, self.friction_drift_rate, self.pendulum_viscous,
+            self.pendulum_coulomb, self.pendulum_coulomb_width,
+            2.0 * math.pi * self.resonance_frequency, self.resonance_damping, self.resonance_gain,
+            1.0 if self.arm_friction else 0.0])
+
+
+class FurutaPlant:
+    """The pendulum with LuGre friction in the arm joint, integrated sample by sample.
+
+    Parameters
+    ----------
+    params : FurutaParams
+        Mechanics and actuator.
+    friction : FrictionParams
+        The plant's own arm friction (continuous LuGre, eqs. 1.1-1.4 in the Freidovich form).
+    effects : PlantEffects
+        Unmodelled effects.
+    x0 : sequence of 4 floats
+        Initial (φ, φ̇, θ, θ̇); the bristles start relaxed (z_F = 0).
+    min_substeps : int
+        Fewest integration sub-steps per :meth:`advance` call (kernels.plant_advance adds more
+        while the arm slips fast).
+    """
+
+    def __init__(self, params: FurutaParams, friction: FrictionParams,
+                 effects: PlantEffects | None = None, x0: tuple[float, ...] = (0, 0, 0, 0),
+                 min_substeps: int = 1) -> None:
+        self.params = params
+        self.friction = friction
+        self.effects = effects or PlantEffects()
+        self.min_substeps = int(min_substeps)
+        self.y = np.zeros(kernels.N_PLANT_STATE)
+        self.y[:4] = x0
+        self.t = 0.0
+        self._dv = np.array(params.dynamics_vector)
+        self._fv = np.array(friction.vector)
+        self._ev = self.effects.vector
+        self._work = np.zeros((6, kernels.N_PLANT_STATE))
+
+    @property
+    def state(self) -> np.ndarray:
+        """Mechanical state (φ, φ̇, θ, θ̇)."""
+        return self.y[:4].copy()
+
+    def arm_friction(self) -> float:
+        """Friction torque in the arm joint now [Nm]."""
+        return kernels.arm_friction(self.y, self.t, self._fv, self._ev)
+
+    def advance(self, motor_torque: float, dt: float) -> int:
+        """Integrate over dt with the motor torque M_M held [Nm]; returns the sub-steps taken."""
+        n, _ = kernels.plant_advance(self.y, self.t, dt, self.min_substeps, float(motor_torque),
+                                     self._dv, self._fv, self._ev, self._work)
+        self.t += dt
+        return n
