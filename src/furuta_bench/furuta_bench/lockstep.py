@@ -213,7 +213,7 @@ def _simulate_compiled(s: Scenario) -> Tape:
     _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
                   s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
                   s.sensor.velocity == 'analog_filter', _alpha(s.sensor.analog_filter_hz, T), H,
-                  x_hat, lq.K, np.array(s.controller.observed, dtype=np.bool_),
+                  x_hat, lq.K, np.array(s.controller.observed_mask, dtype=np.bool_),
                   _alpha(s.controller.filter_hz, T), s.plant.torque_limit,
                   model_code(s.estimator.model), np.array(s.estimator.params.vector),
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
@@ -247,7 +247,7 @@ def _simulate_python(s: Scenario) -> Tape:
                                    maxlen=s.effects.actuator_delay + 1)
     noise, xref = noise_table(s), reference_table(s)
     q = s.sensor.quantization
-    observed = np.array(s.controller.observed)
+    observed = np.array(s.controller.observed_mask)
     out = np.zeros((n, 8))
     states = np.zeros((n, 4, 4))
     for k in range(n):

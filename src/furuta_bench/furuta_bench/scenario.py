@@ -136,7 +136,11 @@ class ControllerSpec:
         Per state, True to use the observer's estimate (appendix B.2.3); None: velocities observed
         with ``feedback: observer``, nothing with ``feedback: state``.
     filter_hz : float
-        Low-pass on the control signal [Hz] (section 3.1.3, 250 Hz default on); 0 is off.
+        Low-pass on the control signal [Hz] (section 3.1.3); 0 is off. Off by default here: it
+        guards the real device's structural resonance (250 Hz, on in the lab, appendix B.2.3),
+        which the simulated plant has only with ``effects.resonance_gain > 0``; its lag also keeps
+        open-loop compensation from cancelling the friction exactly (7.5e-4 rad of limit cycle
+        remain with 250 Hz in the chapter-5 setup, none without).
     swing_up : bool
         Energy swing-up with switch to LQ (runs on the Python backend).
     """
@@ -146,7 +150,7 @@ class ControllerSpec:
     R: float = 5000.0
     feedback: str = 'state'
     observed: tuple[bool, bool, bool, bool] | None = None
-    filter_hz: float = 250.0
+    filter_hz: float = 0.0
     swing_up: bool = False
 
     def __post_init__(self) -> None:
@@ -158,15 +162,20 @@ class ControllerSpec:
         _finite('controller.filter_hz', self.filter_hz, non_negative=True)
         if self.feedback not in ('state', 'observer'):
             raise ScenarioError('controller.feedback', self.feedback, "must be 'state' or 'observer'")
-        observed = self.observed
-        if observed is None:
-            observed = (False, True, False, True) if self.feedback == 'observer' else (False,) * 4
-        if not isinstance(observed, (list, tuple)) or len(observed) != 4 or \
-                not all(isinstance(b, bool) for b in observed):
-            raise ScenarioError('controller.observed', observed, 'must be 4 booleans')
-        object.__setattr__(self, 'observed', tuple(observed))
+        if self.observed is not None:
+            if not isinstance(self.observed, (list, tuple)) or len(self.observed) != 4 or \
+                    not all(isinstance(b, bool) for b in self.observed):
+                raise ScenarioError('controller.observed', self.observed, 'must be 4 booleans')
+            object.__setattr__(self, 'observed', tuple(self.observed))
         if not isinstance(self.swing_up, bool):
             raise ScenarioError('controller.swing_up', self.swing_up, 'must be true or false')
+
+    @property
+    def observed_mask(self) -> tuple[bool, bool, bool, bool]:
+        """Per state, True where the controller uses the observer's estimate."""
+        if self.observed is not None:
+            return self.observed  # type: ignore[return-value]
+        return (False, True, False, True) if self.feedback == 'observer' else (False,) * 4
 
 
 @dataclasses.dataclass(frozen=True)

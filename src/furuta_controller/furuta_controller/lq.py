@@ -42,8 +42,15 @@ class LQDesign:
     closed_loop_poles: np.ndarray
 
     def torque(self, x: np.ndarray, x_ref: np.ndarray) -> float:
-        """LQ torque ``-K (x - x_ref)`` [Nm]."""
-        return -float(self.K @ (np.asarray(x, dtype=float) - np.asarray(x_ref, dtype=float)))
+        """LQ torque ``-K (x - x_ref)`` [Nm].
+
+        Summed term by term in state order, the same arithmetic as the compiled loop of the fast
+        runner, so both give bit-identical torques.
+        """
+        u = 0.0
+        for k in range(4):
+            u -= float(self.K[k]) * (float(x[k]) - float(x_ref[k]))
+        return u
 
 
 def arm_input_model(p: FurutaParams) -> tuple[np.ndarray, np.ndarray]:

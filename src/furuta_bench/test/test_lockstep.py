@@ -1,0 +1,151 @@
+"""The lockstep runner: backends agree, pure Python equals compiled, chapter 5 reproduced."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from furuta_bench.lockstep import simulate
+from furuta_bench.scenario import Scenario
+from furuta_controller.metrics import error_matrix
+
+FIELDS = ('true_state', 'measured_state', 'estimated_state', 'friction_estimate', 'friction_z',
+          'arm_torque', 'applied_torque', 'plant_friction')
+
+
+def q11(tape) -> float:
+    """Q11 of eq. 3.20 over the cycle window, on the true state."""
+    w = tape.window()
+    return float(error_matrix(tape.true_state[w], tape.reference[w])[0, 0])
+
+
+def last_seconds(tape, seconds: float) -> np.ndarray:
+    """φ over the last ``seconds`` of the run."""
+    return tape.true_state[-int(round(seconds / tape.scenario.sample_time)):, 0]
+
+
+@pytest.mark.parametrize(('changes'), [
+    {'estimator.model': 'lugre_freidovich'},
+    {'estimator.model': 'lugre', 'controller.feedback': 'observer'},
+    {'estimator.model': 'dahl', 'sensor.velocity': 'analog_filter', 'sensor.quantization': 1e-4},
+    {'estimator.model': 'coulomb_viscous', 'sensor.noise_std': (1e-4, 1e-3, 1e-4, 1e-3)},
+    {'estimator.model': 'lugre_observer_freidovich', 'cycle.kind': 'step',
+     'controller.filter_hz': 250.0},
+    {'estimator.model': 'lugre_observer_shiriaev', 'effects.actuator_delay': 3,
+     'effects.actuator_lag': 2e-3, 'effects.motor_gain_error': 0.1},
+    {'estimator.model': 'coulomb', 'effects.position_friction_amplitude': 0.3,
+     'effects.friction_drift_rate': 0.05, 'effects.pendulum_viscous': 1e-4},
+    {'estimator.model': 'lugre_euler', 'effects.resonance_gain': 50.0,
+     'estimator.velocity_source': 'measured', 'controller.kind': 'continuous'},
+])
+def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
+    """The numba loop and the loop over the node cores give the same tape (to rounding)."""
+    s = Scenario(duration=0.5).with_changes(**changes)
+    a = simulate(scenario=s, backend='compiled')
+    b = simulate(scenario=s, backend='python')
+    for field in FIELDS:
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-12,
+                                   err_msg=field)
+    np.testing.assert_array_equal(a.substeps, b.substeps)
+
+
+def test_pure_python_kernels_equal_compiled_kernels() -> None:
+    """NUMBA_DISABLE_JIT=1 (plain Python) reproduces the compiled run."""
+    changes = {'estimator.model': 'lugre', 'controller.feedback': 'observer',
+               'effects.position_friction_amplitude': 0.2, 'duration': 0.2}
+    code = ('import json, sys; from furuta_bench.lockstep import simulate; '
+            'from furuta_bench.scenario import Scenario; '
+            f'tape = simulate(scenario=Scenario().with_changes(**{changes!r}), backend="compiled"); '
+            'print(json.dumps({f: getattr(tape, f).tolist() for f in %r}))' % (FIELDS,))
+    env = dict(os.environ, NUMBA_DISABLE_JIT='1')
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    plain = json.loads(out.stdout)
+    compiled = simulate(scenario=Scenario().with_changes(**changes), backend='compiled')
+    for field in FIELDS:
+        np.testing.assert_allclose(getattr(compiled, field), plain[field], rtol=0, atol=1e-12,
+                                   err_msg=field)
+
+
+def chapter5(**changes) -> Scenario:
+    """Zero reference, θ0 = 0.1 rad, 40 s, plant and estimator with the Table C.2 set."""
+    return Scenario(duration=40.0).with_changes(**{'cycle.duration': 40.0, **changes})
+
+
+def test_friction_limit_cycle_without_compensation() -> None:
+    """Section 5.1.2, Fig. 5.1: a limit cycle in φ that persists over the last 10 s."""
+    tape = simulate(scenario=chapter5())
+    tail = last_seconds(tape, 10.0)
+    first, second = tail[:len(tail) // 2], tail[len(tail) // 2:]
+    assert np.ptp(first) > 0.1 and np.ptp(second) > 0.1  # measured: 0.21 rad
+    v = tape.true_state[-100_000:, 1]
+    reversals = np.sum(np.diff(np.sign(v[np.abs(v) > 1e-3])) != 0)
+    assert reversals >= 4  # at least two periods in 10 s (measured 0.25 Hz)
+
+
+@pytest.mark.parametrize('feedback', ['state', 'observer'])
+def test_open_loop_lugre_compensation_removes_the_limit_cycle(feedback: str) -> None:
+    """Sections 5.1.2 (state feedback) and 5.1.2 'Observer Feedback' (high-gain observer)."""
+    uncompensated = simulate(scenario=chapter5(**{'controller.feedback': feedback}))
+    compensated = simulate(scenario=chapter5(**{'controller.feedback': feedback,
+                                                'estimator.model': 'lugre_freidovich'}))
+    assert np.ptp(last_seconds(compensated, 10.0)) < 1e-3
+    assert np.ptp(last_seconds(uncompensated, 10.0)) > 0.1
+    assert q11(compensated) < 0.2 * q11(uncompensated)
+
+
+def test_observer_feedback_enlarges_the_uncompensated_limit_cycle() -> None:
+    """Section 5.1.2: velocity estimates increase the limit cycle without compensation."""
+    state = simulate(scenario=chapter5())
+    observer = simulate(scenario=chapter5(**{'controller.feedback': 'observer'}))
+    assert np.ptp(last_seconds(observer, 10.0)) > np.ptp(last_seconds(state, 10.0))
+
+
+def test_closed_loop_observer_one_is_worse_than_open_loop_on_the_step_cycle() -> None:
+    """Sections 5.1.3 and 6.2.2: observer 1 slows the transient; Q11 above open-loop LuGre."""
+    step = Scenario(duration=20.0).with_changes(**{'cycle.kind': 'step'})
+    open_loop = simulate(scenario=step.with_changes(**{'estimator.model': 'lugre_freidovich'}))
+    observer1 = simulate(scenario=step.with_changes(**{'estimator.model':
+                                                       'lugre_observer_shiriaev'}))
+    none = simulate(scenario=step)
+    assert q11(open_loop) < q11(observer1) < q11(none)
+
+
+@pytest.mark.parametrize('effect', [
+    {'effects.position_friction_amplitude': 0.3}, {'effects.friction_drift_rate': 0.05},
+    {'effects.motor_gain_error': 0.2}, {'effects.actuator_delay': 5},
+    {'effects.actuator_lag': 5e-3}, {'effects.pendulum_viscous': 2e-4},
+    {'effects.pendulum_coulomb': 2e-4}, {'effects.resonance_gain': 100.0},
+])
+def test_each_plant_effect_is_off_by_default_and_changes_the_run(effect: dict) -> None:
+    """Every unmodelled effect is a scenario parameter with a visible effect on the loop."""
+    base = Scenario(duration=3.0)
+    plain = simulate(scenario=base)
+    changed = simulate(scenario=base.with_changes(**effect))
+    assert np.abs(changed.true_state[:, 0] - plain.true_state[:, 0]).max() > 1e-5
+
+
+def test_sensor_quantization_and_seeded_noise() -> None:
+    """Quantised angles are multiples of the resolution; noise is reproducible from the seed."""
+    s = Scenario(duration=0.2).with_changes(**{'sensor.quantization': 1e-4,
+                                               'sensor.noise_std': (0.0, 1e-3, 0.0, 1e-3)})
+    a, b = simulate(scenario=s), simulate(scenario=s)
+    np.testing.assert_array_equal(a.measured_state, b.measured_state)
+    ratio = a.measured_state[:, [0, 2]] / 1e-4
+    np.testing.assert_allclose(ratio, np.round(ratio), atol=1e-6)
+    c = simulate(scenario=s.with_changes(seed=1))
+    assert not np.array_equal(a.measured_state[:, 1], c.measured_state[:, 1])
+
+
+def test_swing_up_runs_on_the_python_backend() -> None:
+    """A swing-up scenario picks the Python backend and refuses the compiled one by name."""
+    s = Scenario(duration=4.0, initial_state=(0.0, 0.0, np.pi, 0.0)).with_changes(
+        **{'controller.swing_up': True, 'effects.arm_friction': False})
+    with pytest.raises(ValueError, match="backend = 'compiled'"):
+        simulate(scenario=s, backend='compiled')
+    tape = simulate(scenario=s)
+    assert abs(np.arctan2(np.sin(tape.true_state[-1, 2]), np.cos(tape.true_state[-1, 2]))) < 0.1
