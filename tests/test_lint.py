@@ -9,5 +9,5 @@ from conftest import WORKSPACE
 def test_ruff_is_clean() -> None:
     """`ruff check` over src/, tests/ and tools/ with the rules of pyproject.toml."""
     out = subprocess.run([sys.executable, '-m', 'ruff', 'check', '--no-cache', 'src', 'tests',
-                          'tools'], cwd=WORKSPACE, capture_output=True, text=True, timeout=120)
+                          'tools', 'benchmarks'], cwd=WORKSPACE, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr

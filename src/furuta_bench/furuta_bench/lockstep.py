@@ -29,6 +29,7 @@ import numpy as np
 from furuta_controller.filters import FirstOrderLowPass
 from furuta_controller.kernels import high_gain_observer_advance
 from furuta_controller.lq import design_lq
+from furuta_controller.metrics import error_matrix
 from furuta_controller.observer import HighGainObserver, high_gain_matrix
 from furuta_controller.swingup import SwingUpController
 from furuta_friction import kernels as fk
@@ -82,6 +83,11 @@ class Tape:
     plant_friction: np.ndarray
     substeps: np.ndarray
     scenario: Scenario
+
+    def error_matrix(self) -> np.ndarray:
+        """Q of eq. 3.20 over the cycle window, on the measured state (as the thesis scores)."""
+        w = self.window()
+        return error_matrix(self.measured_state[w], self.reference[w])
 
     def window(self) -> slice:
         """Samples of the cycle's evaluation window [start, start + duration)."""

@@ -264,18 +264,27 @@ class Scenario:
         return int(round(self.duration / self.sample_time))
 
     def with_changes(self, **changes: Any) -> Scenario:
-        """Copy with top-level fields or dotted sub-fields changed, e.g. ``{'estimator.model': 'dahl'}``."""
-        top: dict[str, Any] = {}
-        nested: dict[str, dict[str, Any]] = {}
-        for key, value in changes.items():
-            head, _, rest = key.partition('.')
-            if rest:
-                nested.setdefault(head, {})[rest] = value
-            else:
-                top[key] = value
-        for head, sub in nested.items():
-            top[head] = dataclasses.replace(getattr(self, head), **sub)
-        return dataclasses.replace(self, **top)
+        """Copy with fields changed by dotted path, e.g. ``{'estimator.params.sigma_0': 3400}``.
+
+        Every level is rebuilt through its constructor, so the copy is validated like a new one.
+        """
+        return _replace_path(self, changes)
+
+
+def _replace_path(obj: Any, changes: Mapping[str, Any], prefix: str = '') -> Any:
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in changes.items():
+        head, _, rest = key.partition('.')
+        if not dataclasses.is_dataclass(obj) or head not in {f.name for f in dataclasses.fields(obj)}:
+            raise ScenarioError(prefix + key, value, f'no such field in {type(obj).__name__}')
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = value
+    for head, sub in nested.items():
+        direct[head] = _replace_path(getattr(obj, head), sub, f'{prefix}{head}.')
+    return dataclasses.replace(obj, **direct)
 
 
 # ---------------------------------------------------------------------------------------- YAML I/O

@@ -5,8 +5,13 @@ import pathlib
 import pytest
 import yaml
 
-from furuta_bench.scenario import (Scenario, ScenarioError, load_scenario, scenario_from_mapping,
-                                   scenario_to_mapping)
+from furuta_bench.scenario import (
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    scenario_from_mapping,
+    scenario_to_mapping,
+)
 from furuta_friction.params import FrictionParameterError
 from furuta_plant_sim.model import PlantParameterError
 

@@ -1,0 +1,115 @@
+"""Bags in rosbag2 layout (rosbags): the topic contract, type registration, writing tapes.
+
+The same topics and types are written by the node graph's recorder and by ``furuta sim``, so one
+scorer reads both. furuta_interfaces types are registered from the installed ``.msg`` files (ament
+index), so the RIHS01 hashes match what rclpy publishes.
+"""
+
+from __future__ import annotations
+
+import functools
+import pathlib
+
+import numpy as np
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from . import cdr
+from .lockstep import Tape
+from .scenario import scenario_to_mapping
+
+#: The topic contract (README): topic -> message type.
+CONTRACT: dict[str, str] = {
+    '/furuta/measured_state': 'furuta_interfaces/msg/FurutaState',
+    '/furuta/estimated_state': 'furuta_interfaces/msg/FurutaState',
+    '/furuta/reference': 'furuta_interfaces/msg/FurutaState',
+    '/furuta/friction_estimate': 'furuta_interfaces/msg/FrictionEstimate',
+    '/furuta/arm_torque': 'geometry_msgs/msg/WrenchStamped',
+    '/furuta/applied_torque': 'geometry_msgs/msg/WrenchStamped',
+    '/furuta/cycle': 'furuta_interfaces/msg/CycleMarker',
+    '/furuta/status': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+#: Written by the simulators only: the plant's true state, which no sensor gives a real device.
+SIM_TRUE_STATE = '/furuta/sim/true_state'
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+
+@functools.cache
+def typestore() -> Typestore:
+    """Jazzy typestore with furuta_interfaces registered from the installed .msg files."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    msg_dir = pathlib.Path(get_package_share_directory('furuta_interfaces')) / 'msg'
+    types = {}
+    for path in sorted(msg_dir.glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'furuta_interfaces/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+def cycle_marker(event: int, stamp_ns: int, cycle: str, scheme: str, repeat: int,
+                 duration_s: float) -> bytes:
+    """Serialised CycleMarker (few per run: through the generic serialiser)."""
+    store = typestore()
+    marker = store.types['furuta_interfaces/msg/CycleMarker']
+    header = store.types['std_msgs/msg/Header']
+    time = store.types['builtin_interfaces/msg/Time']
+    msg = marker(header=header(stamp=time(sec=stamp_ns // 10 ** 9, nanosec=stamp_ns % 10 ** 9),
+                               frame_id=''),
+                 event=event, cycle=cycle, scheme=scheme, repeat=repeat, duration_s=duration_s)
+    return bytes(store.serialize_cdr(msg, 'furuta_interfaces/msg/CycleMarker'))
+
+
+def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, storage: str = 'mcap',
+               repeat: int = 0) -> pathlib.Path:
+    """Write a lockstep tape as a rosbag2 bag with the contract's topics.
+
+    Every ``decimate``-th sample is written (1: the full control rate). Stamps are the simulated
+    time in ns from 0. The cycle window is marked on /furuta/cycle; the scenario goes into the
+    bag's custom metadata (``furuta.scenario``, YAML).
+    """
+    if not isinstance(decimate, int) or decimate < 1:
+        raise ValueError(f'decimate = {decimate!r}: must be a whole number >= 1')
+    if storage not in STORAGES:
+        raise ValueError(f'storage = {storage!r}: must be one of {", ".join(STORAGES)}')
+    path = pathlib.Path(path)
+    s = tape.scenario
+    idx = np.arange(0, len(tape.t), decimate)
+    stamps = np.round(tape.t[idx] * 1e9).astype(np.int64)
+    streams = {
+        '/furuta/measured_state': cdr.encode_furuta_states(stamps, tape.measured_state[idx]),
+        '/furuta/estimated_state': cdr.encode_furuta_states(stamps, tape.estimated_state[idx]),
+        '/furuta/reference': cdr.encode_furuta_states(stamps, tape.reference[idx]),
+        SIM_TRUE_STATE: cdr.encode_furuta_states(stamps, tape.true_state[idx]),
+        '/furuta/friction_estimate': cdr.encode_friction_estimates(
+            stamps, s.estimator.model, tape.friction_estimate[idx], tape.friction_z[idx],
+            tape.velocity_used[idx]),
+        '/furuta/arm_torque': cdr.encode_wrench_torques(stamps, tape.arm_torque[idx]),
+        '/furuta/applied_torque': cdr.encode_wrench_torques(stamps, tape.applied_torque[idx]),
+    }
+    store = typestore()
+    with Writer(path, version=9, storage_plugin=STORAGES[storage]) as writer:
+        writer.set_custom_data('furuta.scenario', yaml.safe_dump(scenario_to_mapping(s)))
+        writer.set_custom_data('furuta.source', 'furuta sim (lockstep runner)')
+        connections = {topic: writer.add_connection(
+            topic, CONTRACT.get(topic, 'furuta_interfaces/msg/FurutaState'), typestore=store)
+            for topic in [*streams, '/furuta/cycle']}
+        start_ns = int(round(s.cycle.start * 1e9))
+        end_ns = int(round(min(s.cycle.start + s.cycle.duration, s.duration) * 1e9))
+        events = [(start_ns, 0), (end_ns, 1)]
+        raw = {topic: rec.tobytes() for topic, rec in streams.items()}
+        size = {topic: rec.dtype.itemsize for topic, rec in streams.items()}
+        for k, stamp in enumerate(stamps.tolist()):
+            while events and events[0][0] <= stamp:
+                ev_ns, event = events.pop(0)
+                writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
+                    event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
+            for topic, blob in raw.items():
+                n = size[topic]
+                writer.write(connections[topic], stamp, blob[k * n:(k + 1) * n])
+        for ev_ns, event in events:
+            writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
+                event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
+    return path
