@@ -139,5 +139,8 @@ exec "$venv/bin/python" -m furuta_bench.cli "\$@"
 EOF
 chmod +x "$venv/bin/furuta"
 
+# fill numba's caches again, so that nodes and runs start without compiling
+( . "$ws/env.sh" && "$venv/bin/python" -m furuta_bench.warmup ) || die "kernel warm-up failed"
+
 elapsed=$(awk -v a="$started" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
 say "done in ${elapsed} s: . env.sh  (or .venv/bin/furuta --help)"

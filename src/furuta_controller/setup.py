@@ -22,6 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'controller = furuta_controller.controller_node:main',
+            'observer = furuta_controller.observer_node:main',
             'lq_report = furuta_controller.report:main',
         ],
     },

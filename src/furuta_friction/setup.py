@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'friction_estimator = furuta_friction.friction_estimator_node:main',
             'friction_report = furuta_friction.report:main',
         ],
     },

@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'plant_sim = furuta_plant_sim.plant_sim_node:main',
             'plant_report = furuta_plant_sim.report:main',
         ],
     },

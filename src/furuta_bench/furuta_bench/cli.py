@@ -15,6 +15,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'run': ('furuta_bench.cmd_run', 'start an executable of a package, the way `ros2 run` does'),
     'sim': ('furuta_bench.cmd_sim', 'run a scenario on the fast lockstep runner, record a bag'),
     'sweep': ('furuta_bench.cmd_sweep', 'run many scenarios in parallel, one bag and JSON each'),
+    'param': ('furuta_bench.cmd_param', 'get, set, list parameters of a running node (as ros2 param)'),
 }
 
 

@@ -1,0 +1,190 @@
+"""controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
+
+For each sample it waits for the state it feeds back (measured, or the observer's per
+``observed``) and, with ``use_friction``, the friction estimate of the same stamp; then
+``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), clamp to
+±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none).
+
+Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods, latches a fault:
+the output is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches
+a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from furuta_friction.ros_support import (
+    CONTRACT_QOS,
+    ParameterSnapshot,
+    ParamSpec,
+    TorquePublisher,
+    spin,
+    stamp_ns,
+    state_vector,
+)
+from furuta_interfaces.msg import FrictionEstimate, FurutaState
+from furuta_plant_sim.model import FurutaParams
+
+from .filters import FirstOrderLowPass
+from .lq import LQDesign, design_lq
+from .safety import FaultLatch, all_finite, is_stale, safe_torque
+from .swingup import SwingUpController
+
+SPECS = [
+    ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
+    ParamSpec('sample_time', 1e-3, 'controller period T [s] (the graph period)', 1e-5, 1.0),
+    ParamSpec('Q_diag', [100.0, 1.0, 1 / 0.09, 0.25], 'LQ state weights (Table C.2)'),
+    ParamSpec('R', 5000.0, 'LQ input weight (Table C.2)', 1e-9, 1e12),
+    ParamSpec('observed', [False, False, False, False],
+              'per state, use the observer estimate (appendix B.2.3); read at start-up'),
+    ParamSpec('use_friction', True, 'add the friction estimate to the torque'),
+    ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)',
+              0.0, 1e5),
+    ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
+    ParamSpec('stale_periods', 200, 'periods without a fresh state before the fault (0.2 s at '
+              '1 kHz: a loaded 2-core machine stalls for tens of ms)', 1, 100000),
+    ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
+    ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSettings:
+    """Parameter snapshot: the designed law and the limits."""
+
+    lq: LQDesign
+    plant: FurutaParams
+    observed: tuple[bool, bool, bool, bool]
+    use_friction: bool
+    filter_hz: float
+    swing_up: bool
+    stale_periods: int
+    sample_time: float
+
+
+def build_settings(v: dict) -> ControllerSettings:
+    """Design the LQ law for the snapshot (python-control); refusals name the parameter."""
+    if len(v['Q_diag']) != 4 or len(v['observed']) != 4:
+        raise ValueError(f"Q_diag = {list(v['Q_diag'])!r} / observed = {list(v['observed'])!r}: "
+                         'need 4 entries each')
+    plant = FurutaParams(k_u=float(v['k_u']), u_max=float(v['u_max']))
+    lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
+                   sample_time=float(v['sample_time']))
+    return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
+                              v['use_friction'], float(v['filter_hz']), v['swing_up'],
+                              int(v['stale_periods']), float(v['sample_time']))
+
+
+class ControllerNode(Node):
+    """Thin adapter over LQDesign / SwingUpController, FirstOrderLowPass and the safety core."""
+
+    def __init__(self) -> None:
+        super().__init__('controller')
+        self.settings = ParameterSnapshot(self, SPECS, build_settings)
+        self.latch = FaultLatch()
+        self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
+        self._friction: dict[int, float] = {}
+        self._reference = np.zeros(4)
+        self._last_state_ns: int | None = None
+        self._active = None
+        self._pub = TorquePublisher(self, '/furuta/arm_torque')
+        self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self.create_subscription(FurutaState, '/furuta/measured_state',
+                                 lambda m: self._on_state(m, 'measured'), CONTRACT_QOS)
+        # the observer's estimate only when some state is fed back from it (saves a message)
+        if any(self.settings.current.observed):
+            self.create_subscription(FurutaState, '/furuta/estimated_state',
+                                     lambda m: self._on_state(m, 'estimated'), CONTRACT_QOS)
+        self.create_subscription(FrictionEstimate, '/furuta/friction_estimate', self._on_friction,
+                                 CONTRACT_QOS)
+        self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,
+                                 CONTRACT_QOS)
+        self.create_service(Trigger, '~/clear_fault', self._on_clear)
+        self.create_service(Trigger, '~/emergency_stop', self._on_stop)
+        self.create_timer(self.settings.current.sample_time, self._watchdog)
+        self.create_timer(0.1, self._publish_status)
+
+    def _on_reference(self, msg: FurutaState) -> None:
+        self._reference = np.array(state_vector(msg))
+
+    def _on_state(self, msg: FurutaState, key: str) -> None:
+        self._states[key][stamp_ns(msg.header)] = state_vector(msg)
+        self._try_compute(stamp_ns(msg.header))
+
+    def _on_friction(self, msg: FrictionEstimate) -> None:
+        self._friction[stamp_ns(msg.header)] = msg.torque
+        self._try_compute(stamp_ns(msg.header))
+
+    def _try_compute(self, ns: int) -> None:
+        s = self.settings.current
+        if s is not self._active:
+            self._active = s
+            self._law = SwingUpController(s.plant, s.lq) if s.swing_up else s.lq
+            self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
+        need_estimated = any(s.observed)
+        if ns not in self._states['measured'] or (need_estimated and ns not in
+                                                   self._states['estimated']):
+            return
+        if s.use_friction and ns not in self._friction:
+            return
+        measured = self._states['measured'].pop(ns)
+        estimated = self._states['estimated'].pop(ns, measured)
+        friction = self._friction.pop(ns, 0.0) if s.use_friction else 0.0
+        for buffer in (*self._states.values(), self._friction):  # drop what can no longer match
+            for old in [k for k in buffer if k < ns]:
+                del buffer[old]
+        x = np.where(s.observed, estimated, measured)
+        self._last_state_ns = self._clock_ns()
+        if not all_finite([*x, friction, *self._reference]):
+            self.latch.trip('non-finite input (state, friction estimate or reference)')
+        torque = self._law.torque(x, self._reference) + friction
+        if self._filter:
+            torque = self._filter.step(torque)
+        torque, finite = safe_torque(torque, s.plant.torque_limit)
+        if not finite:
+            self.latch.trip('non-finite torque')
+        self._pub.publish(ns, 0.0 if self.latch.active else torque)
+
+    def _clock_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _watchdog(self) -> None:
+        s = self.settings.current
+        now = self._clock_ns()
+        if is_stale(self._last_state_ns, now, s.sample_time, s.stale_periods):
+            self.latch.trip(f'no fresh state for {s.stale_periods} periods')
+        if self.latch.active:
+            self._pub.publish(now, 0.0)
+
+    def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        cleared = self.latch.clear()
+        self._last_state_ns = None
+        response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
+        return response
+
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.latch.stop()
+        self._pub.publish(self.get_clock().now().nanoseconds, 0.0)
+        response.success, response.message = True, 'emergency stop latched; torque zero'
+        return response
+
+    def _publish_status(self) -> None:
+        status = DiagnosticStatus(name='controller', hardware_id='furuta')
+        status.level = DiagnosticStatus.ERROR if self.latch.active else DiagnosticStatus.OK
+        status.message = '; '.join(self.latch.reasons + (['emergency stop'] if
+                                                          self.latch.emergency_stop else [])) or 'ok'
+        status.values = [KeyValue(key='fault_latched', value=str(self.latch.active).lower())]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run furuta_controller controller``."""
+    spin(ControllerNode, args)

@@ -1,0 +1,93 @@
+"""observer node: the high-gain observer (section 3.1.3) -> /furuta/estimated_state.
+
+On each /furuta/measured_state it advances the estimate by one period with the previous sample's
+angles and the previous control torque without compensation (arm_torque minus the friction
+estimate of that sample, as the thesis feeds the observer), then publishes the estimate with the
+new state's stamp. The per-state choice measured/observed is the controller's (``observed``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+
+from furuta_friction.ros_support import (
+    CONTRACT_QOS,
+    ParameterSnapshot,
+    ParamSpec,
+    StatePublisher,
+    spin,
+    stamp_ns,
+)
+from furuta_interfaces.msg import FrictionEstimate, FurutaState
+from furuta_plant_sim.model import FurutaParams
+
+from .observer import HighGainObserver, high_gain_matrix
+
+SPECS = [
+    ParamSpec('sample_time', 1e-3, 'observer period T [s] (the graph period)', 1e-5, 1.0),
+    ParamSpec('roots_arm', [-1.0, -1.0], 'roots of s² + α1 s + α2 (Table C.2)'),
+    ParamSpec('roots_pendulum', [-1.0, -1.0], 'roots of s² + β1 s + β2 (Table C.2)'),
+    ParamSpec('eps_arm', 1e-2, 'ε1 of the arm chain', 1e-6, 10.0),
+    ParamSpec('eps_pendulum', 1e-2, 'ε2 of the pendulum chain', 1e-6, 10.0),
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ObserverSettings:
+    """Parameter snapshot."""
+
+    sample_time: float
+    H: tuple
+
+
+def build_settings(v: dict) -> ObserverSettings:
+    """Gain matrix from the roots and ε; refusals name the parameter."""
+    H = high_gain_matrix(tuple(v['roots_arm']), tuple(v['roots_pendulum']),
+                         float(v['eps_arm']), float(v['eps_pendulum']))
+    return ObserverSettings(float(v['sample_time']), tuple(map(tuple, H)))
+
+
+class ObserverNode(Node):
+    """Thin adapter over HighGainObserver."""
+
+    def __init__(self) -> None:
+        super().__init__('observer')
+        self.settings = ParameterSnapshot(self, SPECS, build_settings)
+        self._observer: HighGainObserver | None = None
+        self._previous: tuple[float, float] | None = None
+        self._torque = 0.0
+        self._friction = 0.0
+        self._pub = StatePublisher(self, '/furuta/estimated_state')
+        self.create_subscription(FurutaState, '/furuta/measured_state', self._on_state,
+                                 CONTRACT_QOS)
+        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_torque,
+                                 CONTRACT_QOS)
+        self.create_subscription(FrictionEstimate, '/furuta/friction_estimate', self._on_friction,
+                                 CONTRACT_QOS)
+
+    def _on_torque(self, msg: WrenchStamped) -> None:
+        self._torque = msg.wrench.torque.z
+
+    def _on_friction(self, msg: FrictionEstimate) -> None:
+        self._friction = msg.torque
+
+    def _on_state(self, msg: FurutaState) -> None:
+        s = self.settings.current
+        if self._observer is None or self._observer.sample_time != s.sample_time or \
+                not np.array_equal(self._observer.H, np.array(s.H)):
+            # (re)start from the measured angles, velocities unknown (zero)
+            self._observer = HighGainObserver(FurutaParams(), s.sample_time, np.array(s.H),
+                                              x0=(msg.phi, 0.0, msg.theta, 0.0))
+        elif self._previous is not None:
+            self._observer.update(*self._previous, self._torque - self._friction)
+        self._previous = (msg.phi, msg.theta)
+        self._pub.publish(stamp_ns(msg.header), self._observer.x_hat)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run furuta_controller observer``."""
+    spin(ObserverNode, args)

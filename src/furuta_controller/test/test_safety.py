@@ -1,0 +1,41 @@
+"""Command-path safety: clamp property over 1e5 random inputs, latch, staleness."""
+
+import math
+import random
+
+from furuta_controller.safety import FaultLatch, all_finite, is_stale, safe_torque
+from furuta_plant_sim.model import FurutaParams
+
+
+def test_clamp_property_over_random_inputs() -> None:
+    """1e5 random demands incl. NaN, ±inf, huge and tiny: output finite and within the limit."""
+    rng = random.Random(0)
+    limit = FurutaParams().torque_limit  # ±10 V / k_u
+    specials = [math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -0.0, limit, -limit]
+    for i in range(100_000):
+        u = specials[i % len(specials)] if i % 10 == 0 else rng.uniform(-1e3, 1e3) * \
+            10 ** rng.uniform(-6, 3)
+        out, ok = safe_torque(u, limit)
+        assert math.isfinite(out) and -limit <= out <= limit
+        assert ok == math.isfinite(u)
+        if ok and abs(u) <= limit:
+            assert out == u
+
+
+def test_latch_and_emergency_stop_clear_together() -> None:
+    """Faults latch until cleared; e-stop is a latch of its own, released by the same clear."""
+    latch = FaultLatch()
+    assert not latch.active
+    latch.trip('non-finite state')
+    latch.trip('non-finite state')
+    latch.stop()
+    assert latch.active and latch.reasons == ['non-finite state']
+    assert latch.clear() == ['non-finite state', 'emergency stop'] and not latch.active
+
+
+def test_staleness_and_finiteness() -> None:
+    """Stale after more than N periods without input; NaN detection."""
+    assert not is_stale(None, 10**9, 1e-3, 20)
+    assert not is_stale(0, 20_000_000, 1e-3, 20)
+    assert is_stale(0, 20_000_001, 1e-3, 20)
+    assert all_finite([0.0, 1.0]) and not all_finite([0.0, math.nan])

@@ -1,0 +1,128 @@
+"""friction_estimator node: any model of furuta_friction on the graph, switchable live.
+
+Subscribes /furuta/measured_state or /furuta/estimated_state (``velocity_source``),
+/furuta/reference and /furuta/arm_torque; publishes /furuta/friction_estimate with the stamp of
+the state it used. ``ros2 param set /friction_estimator model lugre_freidovich`` switches the model
+without a restart; the new model takes over the old one's internal state (a dynamic model's z, or
+a static estimate clipped to the new stiction levels), so the output moves to the new model's
+estimate without a transient of its own. Every friction parameter is a parameter; invalid values
+are refused with a reason naming the parameter, and the running estimator is not touched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+
+from furuta_interfaces.msg import FrictionEstimate, FurutaState
+
+from .estimators import MODEL_NAMES, FrictionEstimator, make_estimator
+from .params import FrictionParams
+from .ros_support import CONTRACT_QOS, ParameterSnapshot, ParamSpec, spin
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimatorSettings:
+    """The immutable parameter snapshot of the node."""
+
+    model: str
+    sample_time: float
+    velocity_source: str
+    params: FrictionParams
+
+
+def parameter_specs() -> list[ParamSpec]:
+    """Every parameter of the node with its description and range."""
+    defaults = FrictionParams()
+    specs = [
+        ParamSpec('model', 'none', 'friction model (furuta_friction.MODEL_NAMES)',
+                  choices=MODEL_NAMES),
+        ParamSpec('sample_time', 1e-3, 'estimator sample time T [s]: the graph period', 1e-5, 1.0),
+        ParamSpec('velocity_source', 'measured', 'velocity the estimator uses',
+                  choices=('measured', 'estimated')),
+    ]
+    for field in dataclasses.fields(FrictionParams):
+        specs.append(ParamSpec(field.name, getattr(defaults, field.name),
+                               f'{field.name} (FrictionParams; rotational units, Table C.2 default)',
+                               0.0, 1e12))
+    return specs
+
+
+def build_settings(values: dict) -> EstimatorSettings:
+    """Snapshot from parameter values; the core refuses bad combinations by name."""
+    friction = {f.name: float(values[f.name]) for f in dataclasses.fields(FrictionParams)}
+    return EstimatorSettings(values['model'], float(values['sample_time']), values['velocity_source'],
+                             FrictionParams(**friction))
+
+
+def handover_state(old: FrictionEstimator, last_output: float, new: FrictionEstimator) -> None:
+    """Start ``new`` from ``old``'s state so that switching adds no transient of its own."""
+    p = new.params
+    z0 = old.z if old.dynamic else max(-p.F_s_neg, min(p.F_s_pos, last_output))
+    new.reset(z0)
+
+
+class FrictionEstimatorNode(Node):
+    """Thin adapter: messages in, ``FrictionEstimator.step`` per state, estimate out."""
+
+    def __init__(self) -> None:
+        super().__init__('friction_estimator')
+        self.settings = ParameterSnapshot(self, parameter_specs(), build_settings)
+        self._active = self.settings.current
+        self._estimator = make_estimator(self._active.model, self._active.params,
+                                         self._active.sample_time)
+        self._last_output = 0.0
+        self._reference = (0.0, 0.0)
+        self._last_torque = 0.0
+        self._pub = self.create_publisher(FrictionEstimate, '/furuta/friction_estimate',
+                                          CONTRACT_QOS)
+        self._out = FrictionEstimate()
+        self._state_subscription = None
+        self._subscribe(self._active.velocity_source)
+        self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,
+                                 CONTRACT_QOS)
+        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_torque,
+                                 CONTRACT_QOS)
+
+    def _subscribe(self, source: str) -> None:
+        """Listen to the state topic of the velocity source only (one message less per period)."""
+        if self._state_subscription is not None:
+            self.destroy_subscription(self._state_subscription)
+        topic = '/furuta/measured_state' if source == 'measured' else '/furuta/estimated_state'
+        self._state_subscription = self.create_subscription(
+            FurutaState, topic, lambda m: self._on_state(m, source), CONTRACT_QOS)
+        self._source = source
+
+    def _on_reference(self, msg: FurutaState) -> None:
+        self._reference = (msg.phi, msg.phi_dot)
+
+    def _on_torque(self, msg: WrenchStamped) -> None:
+        self._last_torque = msg.wrench.torque.z
+
+    def _on_state(self, msg: FurutaState, source: str) -> None:
+        settings = self.settings.current  # read once per tick
+        if settings.velocity_source != self._source:
+            self._subscribe(settings.velocity_source)
+            return
+        if settings is not self._active:
+            new = make_estimator(settings.model, settings.params, settings.sample_time)
+            handover_state(self._estimator, self._last_output, new)
+            self._estimator, self._active = new, settings
+            self.get_logger().info(f'friction model now {settings.model}')
+        # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
+        control = self._last_torque - self._last_output
+        torque = self._estimator.step(msg.phi_dot, control=control,
+                                      position_error=msg.phi - self._reference[0],
+                                      velocity_error=msg.phi_dot - self._reference[1])
+        self._last_output = torque
+        out = self._out
+        out.header, out.model, out.torque = msg.header, settings.model, torque
+        out.z, out.velocity_used = self._estimator.z, msg.phi_dot
+        self._pub.publish(out)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run furuta_friction friction_estimator``."""
+    spin(FrictionEstimatorNode, args)

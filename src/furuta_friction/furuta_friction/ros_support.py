@@ -1,0 +1,202 @@
+"""Node plumbing shared by the furuta_ws nodes (rclpy side; the cores never import this).
+
+* :class:`ParamSpec` and :class:`ParameterSnapshot`: every parameter declared once with a
+  description and a range (ParameterDescriptor); the on-set callback ignores names it does not
+  own, validates the whole candidate set with the core's own constructor and, only if that
+  succeeds, swaps one immutable snapshot that the loop reads once per tick
+  (generate_parameter_library's pattern). A refusal names the parameter and keeps the old value.
+* message conversions for the topic contract;
+* :func:`spin`: the EventsExecutor driven by ``spin_once`` (its ``spin()`` is broken in the
+  Jazzy wheels, ../shared/notes/ros2-from-pip.md), with the shutdown handling of ros2/examples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from furuta_interfaces.msg import FurutaState
+
+#: reliable, depth 10: what the measured rates of the notes were taken with
+CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: name, default, description and its allowed range or choices."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: Sequence[str] | None = None
+
+    def descriptor(self) -> ParameterDescriptor:
+        """ParameterDescriptor with the range (ros2 param describe shows it)."""
+        d = ParameterDescriptor(name=self.name, description=self.description)
+        if self.choices:
+            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        elif self.low is not None and self.high is not None:
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
+                                                step=0)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
+                                                             to_value=float(self.high), step=0.0)]
+        if isinstance(self.default, float):
+            d.dynamic_typing = True  # `param set x 3400` sends an integer; accept it as a number
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Reason the value is refused, or None."""
+        if isinstance(self.default, bool) != isinstance(value, bool):
+            return f'{self.name} = {value!r}: must be {type(self.default).__name__}'
+        if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
+            if not isinstance(value, (int, float)):
+                return f'{self.name} = {value!r}: must be a number'
+            if not math.isfinite(value):
+                return f'{self.name} = {value!r}: must be finite'
+            if self.low is not None and value < self.low:
+                return f'{self.name} = {value!r}: must be >= {self.low}'
+            if self.high is not None and value > self.high:
+                return f'{self.name} = {value!r}: must be <= {self.high}'
+        if self.choices and value not in self.choices:
+            return f'{self.name} = {value!r}: must be one of {", ".join(self.choices)}'
+        return None
+
+
+class ParameterSnapshot:
+    """Declare ``specs`` on ``node``; keep a validated, immutable snapshot built by ``build``.
+
+    ``build(values: dict) -> snapshot`` is the core's constructor (it raises ValueError naming the
+    parameter for anything the core refuses). The loop reads :attr:`current` once per tick.
+    """
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec],
+                 build: Callable[[dict[str, Any]], Any]) -> None:
+        self._specs = {s.name: s for s in specs}
+        self._build = build
+        for spec in specs:
+            node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        self._values = {name: node.get_parameter(name).value for name in self._specs}
+        for name, value in self._values.items():
+            reason = self._specs[name].check(value)
+            if reason:
+                raise ValueError(reason)
+        self.current = build(dict(self._values))
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, parameters: list) -> SetParametersResult:
+        candidate = dict(self._values)
+        for p in parameters:
+            if p.name not in self._specs:
+                continue  # not ours (use_sim_time and the like)
+            reason = self._specs[p.name].check(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            candidate[p.name] = p.value
+        if candidate == self._values:
+            return SetParametersResult(successful=True)
+        try:
+            snapshot = self._build(candidate)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._values, self.current = candidate, snapshot
+        return SetParametersResult(successful=True)
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """The parameter values behind the current snapshot."""
+        return dict(self._values)
+
+
+def stamp_ns(header: Any) -> int:
+    """Header stamp as integer nanoseconds."""
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def set_stamp(header: Any, ns: int) -> None:
+    """Write integer nanoseconds into a header stamp."""
+    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def state_message(ns: int, x: Sequence[float]) -> FurutaState:
+    """FurutaState with stamp ``ns`` and state (φ, φ̇, θ, θ̇)."""
+    msg = FurutaState(phi=float(x[0]), phi_dot=float(x[1]), theta=float(x[2]),
+                      theta_dot=float(x[3]))
+    set_stamp(msg.header, ns)
+    return msg
+
+
+def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
+    """(φ, φ̇, θ, θ̇) of a FurutaState."""
+    return (msg.phi, msg.phi_dot, msg.theta, msg.theta_dot)
+
+
+def torque_message(ns: int, torque: float) -> WrenchStamped:
+    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
+    msg = WrenchStamped()
+    set_stamp(msg.header, ns)
+    msg.wrench.torque.z = float(torque)
+    return msg
+
+
+class StatePublisher:
+    """Publishes FurutaState from vectors, reusing one message (construction is the cost)."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self._pub = node.create_publisher(FurutaState, topic, CONTRACT_QOS)
+        self._msg = FurutaState()
+
+    def publish(self, ns: int, x: Sequence[float]) -> None:
+        """Publish state x with stamp ns."""
+        m = self._msg
+        set_stamp(m.header, ns)
+        m.phi, m.phi_dot, m.theta, m.theta_dot = (float(x[0]), float(x[1]), float(x[2]),
+                                                  float(x[3]))
+        self._pub.publish(m)
+
+
+class TorquePublisher:
+    """Publishes WrenchStamped torques (wrench.torque.z), reusing one message."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self._pub = node.create_publisher(WrenchStamped, topic, CONTRACT_QOS)
+        self._msg = WrenchStamped()
+
+    def publish(self, ns: int, torque: float) -> None:
+        """Publish a torque [Nm] with stamp ns."""
+        set_stamp(self._msg.header, ns)
+        self._msg.wrench.torque.z = float(torque)
+        self._pub.publish(self._msg)
+
+
+def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
+    """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_factory()
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,178 @@
+"""plant_sim node: the simulated pendulum (FurutaPlant, as in the fast runner) on the graph.
+
+Subscribes /furuta/arm_torque; clamps it to ±u_max/k_u and holds it over the period (a command
+older than ``watchdog_periods`` periods is replaced by zero); publishes /furuta/measured_state and
+/furuta/applied_torque. Clock modes:
+
+* ``realtime``: a timer at ``rate_hz`` (default 1 kHz) sets the graph rate; each tick applies the
+  latest command, advances the plant by one period (sub-stepped inside) and publishes the new
+  state stamped with the node clock. Until the first command arrives the plant holds its initial
+  state and republishes it, so the pendulum does not fall while the graph discovers itself. A
+  period whose command had not arrived by the next tick is counted missed; the state->command
+  latency is measured per stamp.
+* ``lockstep``: publishes /clock and advances one period only once the command carrying the
+  current state's stamp has arrived; the other nodes run with use_sim_time.
+
+Statistics (missed periods, latency p50/p99, steps per second) go to /furuta/status.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from furuta_friction.config import read_yaml_section
+from furuta_friction.params import FrictionParams
+from furuta_friction.ros_support import (
+    CONTRACT_QOS,
+    ParameterSnapshot,
+    ParamSpec,
+    StatePublisher,
+    TorquePublisher,
+    spin,
+    stamp_ns,
+)
+
+from .model import FurutaParams
+from .plant import FurutaPlant, PlantEffects
+
+SPECS = [
+    ParamSpec('rate_hz', 1000.0, 'graph rate: control periods per second', 1.0, 20000.0),
+    ParamSpec('clock_mode', 'realtime', 'realtime timer or lockstep over /clock',
+              choices=('realtime', 'lockstep')),
+    ParamSpec('initial_state', [0.0, 0.0, 0.1, 0.0], 'initial (φ, φ̇, θ, θ̇) [rad, rad/s]'),
+    ParamSpec('params_file', '', 'YAML with plant:, plant_friction:, effects: sections '
+              '(empty: Table C.2, no effects)'),
+    ParamSpec('watchdog_periods', 10, 'periods a command is held before the plant zeroes it',
+              1, 100000),
+    ParamSpec('quantization', 0.0, 'angle resolution of φ and θ [rad], 0 = off', 0.0, 1.0),
+]
+
+
+def build_settings(v: dict) -> dict:
+    """Validate and load the plant (the snapshot; a change restarts the simulation)."""
+    path = v['params_file']
+    sections = {k: read_yaml_section(pathlib.Path(path), k) if path else {}
+                for k in ('plant', 'plant_friction', 'effects')}
+    if len(v['initial_state']) != 4:
+        raise ValueError(f"initial_state = {list(v['initial_state'])!r}: needs 4 entries")
+    return {**v, 'plant': FurutaParams.from_mapping(sections['plant']),
+            'friction': FrictionParams.from_mapping(sections['plant_friction']),
+            'effects': PlantEffects.from_mapping(sections['effects'])}
+
+
+class PlantSimNode(Node):
+    """Thin adapter over FurutaPlant."""
+
+    def __init__(self) -> None:
+        super().__init__('plant_sim')
+        self.settings = ParameterSnapshot(self, SPECS, build_settings)
+        s = self.settings.current
+        self.period = 1.0 / s['rate_hz']
+        self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
+                                 x0=tuple(s['initial_state']))
+        self.limit = s['plant'].torque_limit
+        self.lockstep = s['clock_mode'] == 'lockstep'
+        self._command = (0.0, -1)      # (torque, stamp of the state it answers)
+        self._command_age = 0
+        self._state_ns = 0
+        self._sent: dict[int, float] = {}
+        self.latencies: list[float] = []
+        self.periods = self.missed = 0
+        self._started = time.monotonic()
+        self._state_pub = StatePublisher(self, '/furuta/measured_state')
+        self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
+        self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
+        self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
+        self.create_timer(1.0, self._publish_status)
+        if self.lockstep:
+            self.create_timer(0.2, self._republish_if_idle)  # the first states may be lost
+        else:
+            self.create_timer(self.period, self._tick)
+        self._publish_state()
+
+    def _now_ns(self) -> int:
+        return round(self.plant.t * 1e9) if self.lockstep else self.get_clock().now().nanoseconds
+
+    def _publish_state(self) -> None:
+        if self.lockstep:
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(self._state_ns, 1_000_000_000)
+            self._clock_pub.publish(clock)
+        x = self.plant.state
+        q = self.settings.current['quantization']
+        if q > 0:
+            x[[0, 2]] = np.round(x[[0, 2]] / q) * q
+        self._sent[self._state_ns] = time.perf_counter()
+        self._state_pub.publish(self._state_ns, x)
+
+    def _republish_if_idle(self) -> None:
+        """Lockstep start: resend the state until the graph (after discovery) answers it."""
+        if self.periods == getattr(self, '_periods_seen', -1):
+            self._publish_state()
+        self._periods_seen = self.periods
+
+    def _on_command(self, msg: WrenchStamped) -> None:
+        ns = stamp_ns(msg.header)
+        sent = self._sent.pop(ns, None)
+        if sent is not None and len(self.latencies) < 1_000_000:
+            self.latencies.append(time.perf_counter() - sent)
+        self._command = (msg.wrench.torque.z, ns)
+        self._command_age = 0
+        if self.lockstep and ns == self._state_ns:
+            self._advance()
+
+    def _tick(self) -> None:
+        if self._command[1] < 0:  # loop not closed yet: hold the initial state
+            self._state_ns = self._now_ns()
+            self._publish_state()
+            return
+        self.periods += 1
+        if self._command[1] != self._state_ns:
+            self.missed += 1
+        self._advance()
+
+    def _advance(self) -> None:
+        torque, _ = self._command
+        self._command_age += 1
+        if self._command_age > self.settings.current['watchdog_periods'] or not np.isfinite(torque):
+            torque = 0.0  # commands stopped (or are garbage): the plant sees no torque
+        torque = max(-self.limit, min(self.limit, torque))
+        self._applied_pub.publish(self._state_ns, torque)
+        self.plant.advance(torque, self.period)
+        if self.lockstep:
+            self.periods += 1
+        if len(self._sent) > 64:  # unanswered stamps: keep the table small
+            self._sent = {k: v for k, v in self._sent.items() if k >= self._state_ns}
+        self._state_ns = self._now_ns()
+        self._publish_state()
+
+    def statistics(self) -> dict[str, float]:
+        """Missed-period share, latency percentiles [ms], steps per second."""
+        lat = np.array(self.latencies) * 1e3 if self.latencies else np.array([np.nan])
+        elapsed = time.monotonic() - self._started
+        return {'periods': self.periods, 'missed_percent': 100.0 * self.missed / max(1, self.periods),
+                'latency_p50_ms': float(np.percentile(lat, 50)),
+                'latency_p99_ms': float(np.percentile(lat, 99)),
+                'steps_per_second': self.periods / elapsed if elapsed > 0 else 0.0}
+
+    def _publish_status(self) -> None:
+        status = DiagnosticStatus(name='plant_sim', hardware_id='furuta_sim',
+                                  level=DiagnosticStatus.OK, message='running')
+        status.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in self.statistics().items()]
+        status.values.append(KeyValue(key='theta', value=f'{self.plant.state[2]:.6g}'))
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run furuta_plant_sim plant_sim``."""
+    spin(PlantSimNode, args)

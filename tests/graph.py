@@ -1,0 +1,73 @@
+"""Helpers of the node-graph tests: start nodes as processes, watch topics from the test."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+
+from conftest import WORKSPACE
+
+FURUTA = WORKSPACE / '.venv' / 'bin' / 'furuta'
+
+
+class Graph:
+    """Node processes started with `furuta run`, stopped (SIGINT, then SIGKILL) on exit."""
+
+    def __init__(self, env: dict[str, str], logdir: pathlib.Path) -> None:
+        self.env = env
+        self.logdir = logdir
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, package: str, executable: str, *params: str) -> subprocess.Popen:
+        """Start ``package executable`` with ``-p`` parameters."""
+        args = [str(FURUTA), 'run', package, executable]
+        if params:
+            args += ['--ros-args'] + [x for p in params for x in ('-p', p)]
+        log = open(self.logdir / f'{executable}.log', 'w')  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        self.procs.append(proc)
+        return proc
+
+    def param(self, *args: str) -> subprocess.CompletedProcess:
+        """`furuta param ...` from another process."""
+        return subprocess.run([str(FURUTA), 'param', *args], env=self.env, capture_output=True,
+                              text=True, timeout=60)
+
+    def stop(self) -> None:
+        """SIGINT every process group, then SIGKILL what is left."""
+        for proc in self.procs:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + 10
+        for proc in self.procs:
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+    def logs(self) -> str:
+        """All node logs, for assertion messages."""
+        return '\n'.join(f'--- {p.name}\n{p.read_text()[-2000:]}' for p in self.logdir.glob('*.log'))
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def spin_until(node, condition: Callable[[], bool], timeout: float) -> bool:  # noqa: ANN001
+    """Spin ``node`` until ``condition()`` or ``timeout`` seconds."""
+    import rclpy
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if condition():
+            return True
+    return False
