@@ -33,6 +33,14 @@ class Graph:
         self.procs.append(proc)
         return proc
 
+    def start_tool(self, package: str, executable: str, *args: str) -> subprocess.Popen:
+        """Start a plain executable (no ROS arguments); its stdout is a pipe."""
+        proc = subprocess.Popen([str(FURUTA), 'run', package, executable, *args], env=self.env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True)
+        self.procs.append(proc)
+        return proc
+
     def param(self, *args: str) -> subprocess.CompletedProcess:
         """`furuta param ...` from another process."""
         return subprocess.run([str(FURUTA), 'param', *args], env=self.env, capture_output=True,

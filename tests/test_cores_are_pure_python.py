@@ -1,7 +1,8 @@
 """Every core module imports without rclpy (issue: Cores): pure cores, thin nodes.
 
-Nodes are the modules named ``*_node.py``; everything else in the five Python packages is a core
-(or a plain tool on the cores) and must import with rclpy made unimportable.
+Nodes are the modules named ``*_node.py``, node plumbing is ``ros_*.py``; everything else in the
+five Python packages is a core (or a plain tool on the cores) and must import with rclpy made
+unimportable.
 """
 
 import pathlib
@@ -21,7 +22,7 @@ def core_modules() -> list[str]:
     for package in PACKAGES:
         root = WORKSPACE / 'src' / package / package
         for path in sorted(root.rglob('*.py')):
-            if path.name.endswith('_node.py'):
+            if path.name.endswith('_node.py') or path.name.startswith('ros_'):
                 continue
             rel = path.relative_to(root.parent).with_suffix('')
             names.append('.'.join(p for p in rel.parts if p != '__init__'))

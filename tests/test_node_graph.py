@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import time
 
 import pytest
 
@@ -14,7 +15,7 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from graph import Graph, spin_until  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from furuta_friction.ros_support import state_message  # noqa: E402
+from furuta_friction.ros_support import state_message, torque_message  # noqa: E402
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
 
 
@@ -30,8 +31,11 @@ def monitor(ros_env: dict[str, str]):
 
 def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
-    """plant_sim (lockstep), observer, friction_estimator, controller as four processes: 5 s of
-    closed loop from θ0 = 0.1 rad; `furuta param set` switches none -> lugre_freidovich live."""
+    """The loop as four processes in lockstep, with a live model switch.
+
+    plant_sim (lockstep), observer, friction_estimator and controller run 5 s of closed loop from
+    θ0 = 0.1 rad; `furuta param set` switches none -> lugre_freidovich while it runs.
+    """
     states: list[tuple[float, float]] = []
     estimates: list[tuple[float, str, float]] = []
     monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: states.append(
@@ -42,9 +46,11 @@ def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
                                                             m.torque)), 100)
     with Graph(ros_env, tmp_path) as graph:
         graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep')
-        for pkg, exe in (('furuta_controller', 'observer'), ('furuta_friction', 'friction_estimator'),
-                         ('furuta_controller', 'controller')):
-            graph.start(pkg, exe, 'use_sim_time:=true')
+        # observer and estimator keep no time of their own (no /clock for them); the controller's
+        # staleness watchdog runs on simulated time
+        graph.start('furuta_controller', 'observer')
+        graph.start('furuta_friction', 'friction_estimator')
+        graph.start('furuta_controller', 'controller', 'use_sim_time:=true')
         assert spin_until(monitor, lambda: bool(states) and states[-1][0] > 1.5, 120), graph.logs()
         switched = graph.param('set', '/friction_estimator', 'model', 'lugre_freidovich')
         assert switched.returncode == 0, switched.stderr
@@ -52,7 +58,9 @@ def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
         assert refused.returncode == 1 and 'sigma_0 = -1' in refused.stderr
         got = graph.param('get', '/friction_estimator', 'sigma_0')
         assert got.stdout.strip() == '340.0'  # the old value stays
-        assert spin_until(monitor, lambda: states[-1][0] > 5.0, 120), graph.logs()
+        # the monitor did not spin during the param calls: wait for both topics, not just one
+        assert spin_until(monitor, lambda: states[-1][0] > 5.0 and sum(
+            1 for _, m, _ in estimates[-200:] if m == 'lugre_freidovich') >= 100, 120), graph.logs()
     thetas = [abs(th) for _, th in states]
     assert max(thetas) < 0.2, 'pendulum fell'
     assert abs(states[-1][1]) < 0.05
@@ -105,3 +113,46 @@ def test_non_finite_input_latches_zero_torque_until_cleared(
         torques.clear()
         send(0.05)
         assert spin_until(monitor, lambda: bool(torques), 30) and set(torques) == {0.0}
+
+
+
+def test_hw_bridge_end_to_end_with_the_emulated_device(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """device_emulator behind a pty + hw_bridge, separate processes.
+
+    States arrive at the device rate, torque commands reach the device and turn the arm, and when
+    the commands stop the bridge's watchdog sends zero (the device's own watchdog is tested on the
+    emulator, test_fuzz_and_scaling); the bridge's status counts the frames.
+    """
+    states: list[tuple[float, float]] = []
+    status: list[tuple[bytes, str, dict]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state',
+                                lambda m: states.append((m.phi, m.phi_dot)), 100)
+    monitor.create_subscription(DiagnosticArray, '/furuta/status', lambda m: status.extend(
+        (s.level, s.message, {kv.key: kv.value for kv in s.values}) for s in m.status
+        if s.name == 'hw_bridge'), 100)
+    pub = monitor.create_publisher(WrenchStamped, '/furuta/arm_torque', 10)
+    applied: list[float] = []
+    monitor.create_subscription(WrenchStamped, '/furuta/applied_torque',
+                                lambda m: applied.append(m.wrench.torque.z), 100)
+    link = tmp_path / 'tty'
+    with Graph(ros_env, tmp_path) as graph:
+        emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
+                                    '--theta0', '3.14159', '--link', str(link))
+        assert emulator.stdout.readline().startswith('/dev/pts/')
+        graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}')
+        assert spin_until(monitor, lambda: len(states) > 500, 60), graph.logs()
+        n0 = len(states)
+        assert spin_until(monitor, lambda: len(states) > n0 + 400, 2.0)  # ~500 states per second
+        assert spin_until(monitor, lambda: pub.get_subscription_count() > 0, 10)
+        phi0 = states[-1][0]
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            pub.publish(torque_message(0, 0.3))
+            rclpy.spin_once(monitor, timeout_sec=0.004)
+        assert states[-1][0] - phi0 > 0.5, graph.logs()  # the arm turned under 0.3 Nm
+        assert max(applied) == pytest.approx(0.3, abs=1e-3)  # k_u scaling both ways
+        # no more commands: within the bridge watchdog (50 ms) it sends zero torque
+        assert spin_until(monitor, lambda: bool(applied) and applied[-1] == 0.0, 5)
+        assert spin_until(monitor, lambda: bool(status) and
+                          int(status[-1][2]['frames_ok']) > 1000, 10)

@@ -11,10 +11,10 @@ from conftest import WORKSPACE
 
 #: package -> executables it installs (grown by later issues)
 EXECUTABLES = {
-    'furuta_friction': ['friction_report'],
-    'furuta_plant_sim': ['plant_report'],
-    'furuta_controller': ['lq_report'],
-    'furuta_hw_bridge': ['frame_tool'],
+    'furuta_friction': ['friction_report', 'friction_estimator'],
+    'furuta_plant_sim': ['plant_report', 'plant_sim'],
+    'furuta_controller': ['lq_report', 'controller', 'observer'],
+    'furuta_hw_bridge': ['frame_tool', 'hw_bridge', 'device_emulator'],
     'furuta_bench': ['furuta'],
 }
 

@@ -16,6 +16,7 @@
   <exec_depend>furuta_interfaces</exec_depend>
   <exec_depend>furuta_plant_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-serial</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -22,6 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'hw_bridge = furuta_hw_bridge.hw_bridge_node:main',
+            'device_emulator = furuta_hw_bridge.emulator:main',
             'frame_tool = furuta_hw_bridge.frame_tool:main',
         ],
     },

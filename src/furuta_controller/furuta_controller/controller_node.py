@@ -5,7 +5,8 @@ For each sample it waits for the state it feeds back (measured, or the observer'
 ``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), clamp to
 ±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none).
 
-Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods, latches a fault:
+Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has
+run (100 states), latches a fault:
 the output is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches
 a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz.
 """
@@ -54,6 +55,10 @@ SPECS = [
 ]
 
 
+#: states received before the staleness watchdog arms
+ARM_AFTER_STATES = 100
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerSettings:
     """Parameter snapshot: the designed law and the limits."""
@@ -92,6 +97,7 @@ class ControllerNode(Node):
         self._friction: dict[int, float] = {}
         self._reference = np.zeros(4)
         self._last_state_ns: int | None = None
+        self._states_seen = 0
         self._active = None
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
         self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
@@ -107,13 +113,21 @@ class ControllerNode(Node):
                                  CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
-        self.create_timer(self.settings.current.sample_time, self._watchdog)
+        # staleness is judged over stale_periods; checking every 10 ms is plenty and keeps a 1 kHz
+        # timer from competing with the state callbacks in the executor
+        self.create_timer(0.01, self._watchdog)
         self.create_timer(0.1, self._publish_status)
 
     def _on_reference(self, msg: FurutaState) -> None:
         self._reference = np.array(state_vector(msg))
 
     def _on_state(self, msg: FurutaState, key: str) -> None:
+        if key == 'measured':
+            # fresh state, whether or not a command follows; the staleness check arms once the
+            # loop has run (start-up discovery can pause the first messages for a while)
+            self._states_seen += 1
+            if self._states_seen >= ARM_AFTER_STATES:
+                self._last_state_ns = self._clock_ns()
         self._states[key][stamp_ns(msg.header)] = state_vector(msg)
         self._try_compute(stamp_ns(msg.header))
 
@@ -140,7 +154,6 @@ class ControllerNode(Node):
             for old in [k for k in buffer if k < ns]:
                 del buffer[old]
         x = np.where(s.observed, estimated, measured)
-        self._last_state_ns = self._clock_ns()
         if not all_finite([*x, friction, *self._reference]):
             self.latch.trip('non-finite input (state, friction estimate or reference)')
         torque = self._law.torque(x, self._reference) + friction
@@ -165,6 +178,7 @@ class ControllerNode(Node):
     def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         cleared = self.latch.clear()
         self._last_state_ns = None
+        self._states_seen = 0
         response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
         return response
 

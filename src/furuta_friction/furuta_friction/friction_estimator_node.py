@@ -78,7 +78,6 @@ class FrictionEstimatorNode(Node):
         self._last_torque = 0.0
         self._pub = self.create_publisher(FrictionEstimate, '/furuta/friction_estimate',
                                           CONTRACT_QOS)
-        self._out = FrictionEstimate()
         self._state_subscription = None
         self._subscribe(self._active.velocity_source)
         self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,
@@ -117,9 +116,11 @@ class FrictionEstimatorNode(Node):
                                       position_error=msg.phi - self._reference[0],
                                       velocity_error=msg.phi_dot - self._reference[1])
         self._last_output = torque
-        out = self._out
-        out.header, out.model, out.torque = msg.header, settings.model, torque
-        out.z, out.velocity_used = self._estimator.z, msg.phi_dot
+        # a fresh message each time: reusing one with the incoming header assigned into it broke
+        # delivery after a model switch (seen in the lockstep graph test)
+        out = FrictionEstimate(model=settings.model, torque=torque, z=self._estimator.z,
+                               velocity_used=msg.phi_dot)
+        out.header = msg.header
         self._pub.publish(out)
 
 

@@ -49,7 +49,7 @@ SPECS = [
     ParamSpec('initial_state', [0.0, 0.0, 0.1, 0.0], 'initial (φ, φ̇, θ, θ̇) [rad, rad/s]'),
     ParamSpec('params_file', '', 'YAML with plant:, plant_friction:, effects: sections '
               '(empty: Table C.2, no effects)'),
-    ParamSpec('watchdog_periods', 10, 'periods a command is held before the plant zeroes it',
+    ParamSpec('watchdog_periods', 50, 'periods a command is held before the plant zeroes it',
               1, 100000),
     ParamSpec('quantization', 0.0, 'angle resolution of φ and θ [rad], 0 = off', 0.0, 1.0),
 ]

@@ -1,0 +1,124 @@
+"""``device_emulator``: the pendulum's interface board emulated behind a pseudo-terminal.
+
+The plant model (FurutaPlant, the same as plant_sim and the fast runner) runs in real time at the
+device rate; every period it reads the command frames that arrived, applies the latest voltage
+(zero once no valid command came for ``watchdog`` seconds, flagged in the sensor frame), advances
+the plant and writes one sensor frame. The bridge opens the pty's other end like a serial port.
+
+    ros2 run furuta_hw_bridge device_emulator --link /tmp/furuta_tty   # prints the device path
+
+No rclpy here: it stands in for hardware.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import pathlib
+import sys
+import time
+import tty
+
+from furuta_friction.params import FrictionParams
+from furuta_plant_sim.model import FurutaParams
+from furuta_plant_sim.plant import FurutaPlant
+
+from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, volts_to_counts
+from .scaling import DeviceScaling
+
+
+class DeviceEmulator:
+    """One interface board: frames in and out, the plant in between."""
+
+    def __init__(self, fd: int, *, rate_hz: float = 1000.0, watchdog: float = 0.05,
+                 x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0), hold_until_command: bool = True,
+                 scaling: DeviceScaling | None = None) -> None:
+        self.fd = fd
+        self.period = 1.0 / rate_hz
+        self.watchdog = watchdog
+        self.hold = hold_until_command
+        self.scaling = scaling or DeviceScaling()
+        self.plant = FurutaPlant(FurutaParams(k_u=self.scaling.k_u), FrictionParams(), x0=x0)
+        self.parser = FrameParser()
+        self.counts = 0
+        self.last_command = -math.inf
+        self.seq = 0
+        os.set_blocking(fd, False)
+
+    def sensor_frame(self, flags: int) -> bytes:
+        """Encode the plant's state as the board would measure it."""
+        phi, phi_dot, theta, theta_dot = self.plant.state
+        s = self.scaling
+        wrapped = math.atan2(math.sin(theta), math.cos(theta))
+        top = max(-math.pi / 3, min(math.pi / 3, wrapped))
+        frame = SensorFrame(
+            seq=self.seq, encoder=s.phi_to_encoder(phi),
+            pot_360=volts_to_counts(wrapped / s.pot_360_rad_per_volt),
+            pot_top=volts_to_counts(top / s.pot_top_rad_per_volt),
+            vel_arm=volts_to_counts(phi_dot / s.arm_velocity_rad_s_per_volt),
+            vel_pendulum=volts_to_counts(theta_dot / s.pendulum_velocity_rad_s_per_volt),
+            device_time_us=int(self.plant.t * 1e6), flags=flags)
+        self.seq += 1
+        return frame.encode()
+
+    def step(self, now: float) -> None:
+        """One device period: read commands, apply, advance, report."""
+        try:
+            data = os.read(self.fd, 4096)
+        except (BlockingIOError, OSError):
+            data = b''
+        for frame in self.parser.feed(data):
+            if isinstance(frame, CommandFrame):
+                self.counts = frame.voltage if frame.flags & FLAG_ENABLE else 0
+                self.last_command = now
+        flags = 0
+        if now - self.last_command > self.watchdog:
+            self.counts, flags = 0, FLAG_WATCHDOG
+        if not (self.hold and self.last_command == -math.inf):
+            self.plant.advance(self.scaling.command_to_torque(self.counts), self.period)
+        try:
+            os.write(self.fd, self.sensor_frame(flags))
+        except (BlockingIOError, OSError):
+            pass  # nobody reading: a real board drops frames as well
+
+    def run(self, seconds: float = math.inf) -> None:
+        """Real-time loop at the device rate (sleeps to the next period)."""
+        start = time.monotonic()
+        k = 0
+        while time.monotonic() - start < seconds:
+            self.step(time.monotonic())
+            k += 1
+            delay = start + k * self.period - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Open a pty, publish its path, emulate until interrupted."""
+    parser = argparse.ArgumentParser(prog='device_emulator', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--rate', type=float, default=1000.0, help='device rate [Hz]')
+    parser.add_argument('--watchdog', type=float, default=0.05, help='command timeout [s]')
+    parser.add_argument('--theta0', type=float, default=0.1, help='initial θ [rad]')
+    parser.add_argument('--link', help='create a symlink to the device at this path')
+    args = parser.parse_args(argv)
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    device = os.ttyname(slave)
+    if args.link:
+        link = pathlib.Path(args.link)
+        link.unlink(missing_ok=True)
+        link.symlink_to(device)
+    print(device, flush=True)
+    emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
+                              x0=(0.0, 0.0, args.theta0, 0.0))
+    try:
+        emulator.run()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

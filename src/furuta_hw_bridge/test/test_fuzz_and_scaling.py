@@ -1,0 +1,87 @@
+"""Frame parser under fuzzing, device scaling, θ selection, and the emulator over a real pty."""
+
+import math
+import os
+import random
+import time
+import tty
+
+import pytest
+
+from furuta_hw_bridge.emulator import DeviceEmulator
+from furuta_hw_bridge.frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame
+from furuta_hw_bridge.scaling import DeviceScaling, ThetaSelector
+
+
+def test_parser_survives_a_million_random_and_mutated_frames() -> None:
+    """≥ 1e6 frames: random bytes, bit flips, truncations, duplicates; no crash, CRC counted."""
+    rng = random.Random(42)
+    parser = FrameParser()
+    valid_sent = 0
+    good = [SensorFrame(i, rng.randrange(-2**31, 2**31), 0, 0, 0, 0, i).encode() for i in range(64)]
+    good += [CommandFrame(i, rng.randrange(-32767, 32768)).encode() for i in range(64)]
+    for _ in range(10_000):
+        chunk = bytearray()
+        for _frame in range(100):  # 100 frames per batch -> 1e6 in all
+            frame = bytearray(rng.choice(good))
+            kind = rng.randrange(6)
+            if kind == 0:
+                frame[rng.randrange(len(frame))] ^= 1 << rng.randrange(8)   # bit flip
+            elif kind == 1:
+                frame = frame[:rng.randrange(len(frame))]                     # truncated
+            elif kind == 2:
+                frame = bytearray(rng.randbytes(rng.randrange(1, 30)))        # garbage
+            else:
+                valid_sent += 1
+            chunk += frame
+        out = parser.feed(bytes(chunk))
+        assert all(isinstance(f, (SensorFrame, CommandFrame)) for f in out)
+    assert parser.bad_crc > 10_000
+    # every intact frame that was not swallowed by a neighbouring corruption comes out
+    assert 0.9 * valid_sent < parser.frames_ok <= valid_sent + parser.bad_crc
+    assert len(parser._buffer) < 64  # bounded
+
+
+def test_scaling_round_trips_and_clamps_the_voltage() -> None:
+    """Encoder and DAC scaling; u = k_u M clamped to ±10 V; NaN gives 0 V."""
+    s = DeviceScaling()
+    assert s.encoder_to_phi(s.phi_to_encoder(1.2345)) == pytest.approx(1.2345, abs=1e-4)
+    counts, volts = s.torque_to_command(0.5)
+    assert volts == pytest.approx(5.48) and s.command_to_torque(counts) == pytest.approx(0.5, 1e-3)
+    assert s.torque_to_command(5.0)[1] == 10.0 and s.torque_to_command(-5.0)[1] == -10.0
+    assert s.torque_to_command(math.nan) == (0, 0.0)
+    with pytest.raises(ValueError, match='k_u'):
+        DeviceScaling(k_u=0.0)
+
+
+def test_theta_selector_switches_with_hysteresis() -> None:
+    """auto: top potentiometer near upright, 360° beyond, no chatter in between."""
+    sel = ThetaSelector('auto')
+    assert sel.select(0.3, 0.31) == 0.31            # inside switch_in: top
+    assert sel.select(0.6, 0.61) == 0.61            # between: stays on top
+    assert sel.select(0.8, 1.04) == 0.8             # beyond switch_out: 360°
+    assert sel.select(0.6, 0.61) == 0.6             # between: stays on 360°
+    assert ThetaSelector('360').select(0.1, 0.2) == 0.1
+    with pytest.raises(ValueError, match='theta_source'):
+        ThetaSelector('left')
+
+
+def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
+    """The emulated board moves the arm on a command and zeroes the output when commands stop."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    emulator = DeviceEmulator(master, rate_hz=1000, watchdog=0.02, x0=(0.0, 0.0, math.pi, 0.0))
+    os.set_blocking(slave, False)
+    parser = FrameParser()
+    now = time.monotonic()
+    for k in range(50):
+        os.write(slave, CommandFrame(k, 6000, FLAG_ENABLE).encode())
+        emulator.step(now + k * 1e-3)
+    frames = parser.feed(os.read(slave, 65536))
+    assert frames and frames[-1].encoder > 0 and not frames[-1].flags & FLAG_WATCHDOG
+    for k in range(50, 100):  # no more commands
+        emulator.step(now + k * 1e-3)
+    frames = parser.feed(os.read(slave, 65536))
+    assert frames[-1].flags & FLAG_WATCHDOG and emulator.counts == 0
+    os.close(master)
+    os.close(slave)
