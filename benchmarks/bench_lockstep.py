@@ -17,34 +17,43 @@ Run: ``. env.sh && python benchmarks/bench_lockstep.py`` (takes a few minutes).
 
 from __future__ import annotations
 
-import json
-import math
 import os
-import statistics
-import subprocess
-import sys
-import time
 
-import numpy as np
-from scipy.integrate import solve_ivp
+# the goal is stated for one core: keep BLAS (used once by the LQ design) from spinning a second
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
-from furuta_controller.lq import design_lq
-from furuta_plant_sim import kernels as pk
+import json  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from furuta_bench.lockstep import simulate  # noqa: E402
+from furuta_bench.scenario import Scenario  # noqa: E402
+from furuta_controller.lq import design_lq  # noqa: E402
+from furuta_plant_sim import kernels as pk  # noqa: E402
 
 PLAIN_PYTHON = dict(os.environ, NUMBA_DISABLE_JIT='1')
 
 
-def time_runner(scenario: Scenario, repeats: int = 5) -> list[float]:
-    """Wall times of the compiled runner (after a warm-up run that compiles)."""
+def time_runner(scenario: Scenario, repeats: int = 5) -> tuple[list[float], list[float]]:
+    """Wall and CPU times of the compiled runner (after a warm-up run that compiles).
+
+    The CPU time of this process is printed too: on a shared machine the wall time also counts
+    the time the process waits for a core.
+    """
     simulate(scenario=scenario.with_changes(duration=0.01, **{'cycle.duration': 0.01}))
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         simulate(scenario=scenario)
-        times.append(time.perf_counter() - started)
-    return times
+        wall.append(time.perf_counter() - started)
+        cpu.append(time.process_time() - started_cpu)
+    return wall, cpu
 
 
 def solve_ivp_loop(scenario: Scenario, seconds: float) -> tuple[float, np.ndarray]:
@@ -102,10 +111,11 @@ def main() -> int:
     scenario = Scenario(duration=20.0)
     print(f'scenario: 20 s zero cycle at {1 / scenario.sample_time:.0f} Hz '
           f'({scenario.n_samples} control periods), Table C.2, LuGre plant', flush=True)
-    runner = time_runner(scenario)
+    runner, cpu = time_runner(scenario)
     best, median = min(runner), statistics.median(runner)
     print(f'1. lockstep runner (compiled, one core): best {best:.3f} s, median {median:.3f} s '
-          f'-> {scenario.duration / median:.0f}x real time', flush=True)
+          f'-> {scenario.duration / median:.0f}x real time; CPU median '
+          f'{statistics.median(cpu):.3f} s', flush=True)
 
     piece = 2.0
     out = subprocess.run([sys.executable, __file__, '--solve-ivp-loop', str(piece)],

@@ -19,10 +19,15 @@ except ImportError:  # pragma: no cover - numba is in requirements.txt
 
 
 def njit(func: F) -> F:
-    """Compile ``func`` in nopython mode with an on-disk cache, or return it unchanged."""
+    """Compile ``func`` in nopython mode with an on-disk cache, or return it unchanged.
+
+    ``error_model='numpy'``: no zero check before each float division (the kernels divide only by
+    quantities their parameters keep positive); the arithmetic itself is unchanged, so the compiled
+    and the plain-Python paths still agree to the last bit.
+    """
     if numba is None:
         return func
-    return numba.njit(cache=True)(func)
+    return numba.njit(cache=True, error_model='numpy')(func)
 
 
 def jit_enabled() -> bool:

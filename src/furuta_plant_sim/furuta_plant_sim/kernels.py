@@ -48,8 +48,8 @@ def accelerations(phi_dot: float, theta: float, theta_dot: float, arm_torque: fl
     arm = -2.0 * c1 * phi_dot * theta_dot * s * c - c2r * theta_dot * theta_dot * s + arm_torque
     pend = c1 * phi_dot * phi_dot * s * c + dv[G] * dv[C2] * s - pendulum_friction
     inertia_arm = c1 * s * s + dv[C3] + dv[J]
-    den = c1 * inertia_arm - (c2r * c) ** 2
-    return (c1 * arm + c2r * c * pend) / den, (inertia_arm * pend + c2r * c * arm) / den
+    inv_den = 1.0 / (c1 * inertia_arm - (c2r * c) ** 2)  # one division for both (inner loop)
+    return (c1 * arm + c2r * c * pend) * inv_den, (inertia_arm * pend + c2r * c * arm) * inv_den
 
 
 @njit
@@ -109,7 +109,7 @@ def plant_rhs(y: np.ndarray, t: float, motor_torque: float, dv: np.ndarray, fv: 
 
 
 #: largest a0·h of a sub-step: the coupling of the fast bristle mode with the arm is integrated
-#: by RK4 and needs a0·h small; 0.2 keeps φ within 1e-6 rad of Radau (test_plant_accuracy)
+#: by RK4 and needs a0·h small; 0.25 keeps φ within 3e-6 rad of Radau over 2 s (test: 1e-5)
 STIFF_STEP = 0.25
 MAX_SUBSTEPS = 512
 

@@ -1,0 +1,16 @@
+# Parameters of the controller node (every one declared with its description and range;
+#   ros2 run furuta_controller controller --ros-args --params-file controller.yaml
+# the defaults shown are the built-in ones).
+controller:
+  ros__parameters:
+    kind: discrete  # LQ design one of: discrete, continuous
+    sample_time: 0.001  # controller period T [s] (the graph period) [1e-05 .. 1.0]
+    Q_diag: [100.0, 1.0, 11.11111111111111, 0.25]  # LQ state weights (Table C.2)
+    R: 5000.0  # LQ input weight (Table C.2) [1e-09 .. 1000000000000.0]
+    observed: [false, false, false, false]  # per state, use the observer estimate (appendix B.2.3); read at start-up
+    use_friction: true  # add the friction estimate to the torque
+    filter_hz: 0.0  # control-signal low-pass [Hz], 0 = off (250 on the device) [0.0 .. 100000.0]
+    swing_up: false  # energy swing-up with switch to LQ
+    stale_periods: 200  # periods without a fresh state before the fault (0.2 s at 1 kHz: a loaded 2-core machine stalls for tens of ms) [1 .. 100000]
+    k_u: 10.96  # voltage constant [V/Nm] (section 4.1) [1e-06 .. 1000000.0]
+    u_max: 10.0  # voltage limit at the socket [V] [0.0 .. 10.0]

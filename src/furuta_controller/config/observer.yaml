@@ -1,0 +1,10 @@
+# Parameters of the observer node (every one declared with its description and range;
+#   ros2 run furuta_controller observer --ros-args --params-file observer.yaml
+# the defaults shown are the built-in ones).
+observer:
+  ros__parameters:
+    sample_time: 0.001  # observer period T [s] (the graph period) [1e-05 .. 1.0]
+    roots_arm: [-1.0, -1.0]  # roots of s² + α1 s + α2 (Table C.2)
+    roots_pendulum: [-1.0, -1.0]  # roots of s² + β1 s + β2 (Table C.2)
+    eps_arm: 0.01  # ε1 of the arm chain [1e-06 .. 10.0]
+    eps_pendulum: 0.01  # ε2 of the pendulum chain [1e-06 .. 10.0]

@@ -1,0 +1,11 @@
+# Parameters of the plant_sim node (every one declared with its description and range;
+#   ros2 run furuta_plant_sim plant_sim --ros-args --params-file plant_sim.yaml
+# the defaults shown are the built-in ones).
+plant_sim:
+  ros__parameters:
+    rate_hz: 1000.0  # graph rate: control periods per second [1.0 .. 20000.0]
+    clock_mode: realtime  # realtime timer or lockstep over /clock one of: realtime, lockstep
+    initial_state: [0.0, 0.0, 0.1, 0.0]  # initial (φ, φ̇, θ, θ̇) [rad, rad/s]
+    params_file: ''  # YAML with plant:, plant_friction:, effects: sections (empty: Table C.2, no effects)
+    watchdog_periods: 50  # periods a command is held before the plant zeroes it [1 .. 100000]
+    quantization: 0.0  # angle resolution of φ and θ [rad], 0 = off [0.0 .. 1.0]

@@ -1,0 +1,32 @@
+"""Every node's shipped parameters YAML names exactly its declared parameters, with the defaults."""
+
+import pathlib
+
+import pytest
+import yaml
+from ament_index_python.packages import get_package_share_directory
+
+pytest.importorskip('rclpy')
+
+from furuta_controller.controller_node import SPECS as CONTROLLER  # noqa: E402
+from furuta_controller.observer_node import SPECS as OBSERVER  # noqa: E402
+from furuta_friction.friction_estimator_node import parameter_specs  # noqa: E402
+from furuta_hw_bridge.hw_bridge_node import SPECS as HW_BRIDGE  # noqa: E402
+from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM  # noqa: E402
+
+
+@pytest.mark.parametrize(('package', 'node', 'specs'), [
+    ('furuta_friction', 'friction_estimator', parameter_specs()),
+    ('furuta_controller', 'controller', CONTROLLER),
+    ('furuta_controller', 'observer', OBSERVER),
+    ('furuta_plant_sim', 'plant_sim', PLANT_SIM),
+    ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE),
+])
+def test_parameter_file_matches_the_declarations(package: str, node: str, specs: list) -> None:
+    """Installed share/<pkg>/config/<node>.yaml in ros__parameters form."""
+    path = pathlib.Path(get_package_share_directory(package)) / 'config' / f'{node}.yaml'
+    values = yaml.safe_load(path.read_text())[node]['ros__parameters']
+    assert list(values) == [s.name for s in specs]
+    for spec in specs:
+        assert values[spec.name] == pytest.approx(spec.default), spec.name
+        assert spec.description  # one declaration each, with a description
