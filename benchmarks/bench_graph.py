@@ -2,8 +2,11 @@
 
 1. real time: plant_sim at RATE Hz (default 1000) with observer, friction_estimator and controller
    as four processes; after the loop closes, SECONDS (default 60) of running; plant_sim's status
-   gives the missed-period percentage and the state->command latency p50/p99;
-2. lockstep: the same four processes with plant_sim publishing /clock; steps per second.
+   gives the missed-period percentage and the state->command latency p50/p99. Measured with the
+   controller's ``friction_sync`` both ``same_stamp`` (wait for the estimate of the state: three
+   hops) and ``latest`` (newest estimate: the estimator leaves the critical path);
+2. lockstep: the same four processes with plant_sim publishing /clock; steps per second, also for
+   both settings.
 
 Run: ``. env.sh && python benchmarks/bench_graph.py [SECONDS] [RATE]``.
 """
@@ -50,7 +53,7 @@ def plant_status(node, seconds: float) -> dict[str, float]:  # noqa: ANN001
     return latest
 
 
-def run(mode: str, seconds: float, rate: float, domain: int) -> dict[str, float]:
+def run(mode: str, seconds: float, rate: float, domain: int, sync: str) -> dict[str, float]:
     """Start the graph in ``mode``, wait for the loop, measure for ``seconds``."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
@@ -62,7 +65,8 @@ def run(mode: str, seconds: float, rate: float, domain: int) -> dict[str, float]
              # observer and estimator keep no time of their own: no /clock for them
              start(env, logdir, 'furuta_controller', 'observer', period),
              start(env, logdir, 'furuta_friction', 'friction_estimator', period),
-             start(env, logdir, 'furuta_controller', 'controller', sim_time, period)]
+             start(env, logdir, 'furuta_controller', 'controller', sim_time, period,
+                   f'friction_sync:={sync}')]
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('bench_graph')
     try:
@@ -87,21 +91,23 @@ def run(mode: str, seconds: float, rate: float, domain: int) -> dict[str, float]
 
 
 def main() -> int:
-    """Print both measurements."""
+    """Print the measurements."""
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
-    rt = run('realtime', seconds, rate, 61)
-    print(f'realtime {rate:.0f} Hz, {seconds:.0f} s, 4 processes: periods {rt.get("periods", 0):.0f}, '
-          f'achieved {rt.get("window_periods", 0) / seconds:.0f} Hz, missed '
-          f'{rt.get("missed_percent", float("nan")):.2f} %, state->command latency p50 '
-          f'{rt.get("latency_p50_ms", float("nan")):.2f} ms '
-          f'p99 {rt.get("latency_p99_ms", float("nan")):.2f} ms, '
-          f'θ at end {rt["theta_end"]:.3f} rad', flush=True)
-    ls = run('lockstep', min(seconds, 20.0), rate, 62)
-    print(f'lockstep, 4 processes: {ls.get("steps_per_second", float("nan")):.0f} steps/s '
-          f'(goal >= 1500), θ at end {ls["theta_end"]:.3f} rad', flush=True)
-    print(f'goals: 1 kHz with <= 0.1 % missed and p99 <= 1 ms; measured above (machine: '
-          f'{os.cpu_count()} cores)')
+    for k, sync in enumerate(('same_stamp', 'latest')):
+        rt = run('realtime', seconds, rate, 61 + k, sync)
+        print(f'realtime {rate:.0f} Hz, {seconds:.0f} s, 4 processes, friction_sync {sync}: '
+              f'achieved {rt.get("window_periods", 0) / seconds:.0f} Hz, missed '
+              f'{rt.get("missed_percent", float("nan")):.2f} %, state->command latency p50 '
+              f'{rt.get("latency_p50_ms", float("nan")):.2f} ms '
+              f'p99 {rt.get("latency_p99_ms", float("nan")):.2f} ms, '
+              f'θ at end {rt["theta_end"]:.3f} rad', flush=True)
+    for k, sync in enumerate(('same_stamp', 'latest')):
+        ls = run('lockstep', min(seconds, 20.0), rate, 63 + k, sync)
+        print(f'lockstep, 4 processes, friction_sync {sync}: '
+              f'{ls.get("steps_per_second", float("nan")):.0f} steps/s (goal >= 1500), '
+              f'θ at end {ls["theta_end"]:.3f} rad', flush=True)
+    print(f'goals: 1 kHz with <= 0.1 % missed and p99 <= 1 ms; machine: {os.cpu_count()} cores')
     return 0
 
 

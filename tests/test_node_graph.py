@@ -138,7 +138,8 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
     link = tmp_path / 'tty'
     with Graph(ros_env, tmp_path) as graph:
         emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
-                                    '--theta0', '3.14159', '--link', str(link))
+                                    '--theta0', '3.14159', '--release-after', '1',
+                                    '--link', str(link))
         assert emulator.stdout.readline().startswith('/dev/pts/')
         graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}')
         assert spin_until(monitor, lambda: len(states) > 500, 60), graph.logs()
@@ -156,3 +157,4 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert spin_until(monitor, lambda: bool(applied) and applied[-1] == 0.0, 5)
         assert spin_until(monitor, lambda: bool(status) and
                           int(status[-1][2]['frames_ok']) > 1000, 10)
+

@@ -1,6 +1,6 @@
-# Parameters of the controller node (every one declared with its description and range;
+# Parameters of the controller node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
 #   ros2 run furuta_controller controller --ros-args --params-file controller.yaml
-# the defaults shown are the built-in ones).
 controller:
   ros__parameters:
     kind: discrete  # LQ design one of: discrete, continuous
@@ -9,6 +9,7 @@ controller:
     R: 5000.0  # LQ input weight (Table C.2) [1e-09 .. 1000000000000.0]
     observed: [false, false, false, false]  # per state, use the observer estimate (appendix B.2.3); read at start-up
     use_friction: true  # add the friction estimate to the torque
+    friction_sync: same_stamp  # same_stamp: wait for the estimate of this state (exact, as the lockstep runner); latest: use the newest estimate, at most a period old (one hop less in real time) one of: same_stamp, latest
     filter_hz: 0.0  # control-signal low-pass [Hz], 0 = off (250 on the device) [0.0 .. 100000.0]
     swing_up: false  # energy swing-up with switch to LQ
     stale_periods: 200  # periods without a fresh state before the fault (0.2 s at 1 kHz: a loaded 2-core machine stalls for tens of ms) [1 .. 100000]

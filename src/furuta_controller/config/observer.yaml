@@ -1,6 +1,6 @@
-# Parameters of the observer node (every one declared with its description and range;
+# Parameters of the observer node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
 #   ros2 run furuta_controller observer --ros-args --params-file observer.yaml
-# the defaults shown are the built-in ones).
 observer:
   ros__parameters:
     sample_time: 0.001  # observer period T [s] (the graph period) [1e-05 .. 1.0]

@@ -1,7 +1,8 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
 For each sample it waits for the state it feeds back (measured, or the observer's per
-``observed``) and, with ``use_friction``, the friction estimate of the same stamp; then
+``observed``) and, with ``use_friction``, the friction estimate of the same stamp
+(``friction_sync: latest`` takes the newest estimate instead, one hop less in real time); then
 ``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), clamp to
 ±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none).
 
@@ -45,6 +46,9 @@ SPECS = [
     ParamSpec('observed', [False, False, False, False],
               'per state, use the observer estimate (appendix B.2.3); read at start-up'),
     ParamSpec('use_friction', True, 'add the friction estimate to the torque'),
+    ParamSpec('friction_sync', 'same_stamp', 'same_stamp: wait for the estimate of this state '
+              '(exact, as the lockstep runner); latest: use the newest estimate, at most a period '
+              'old (one hop less in real time)', choices=('same_stamp', 'latest')),
     ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)',
               0.0, 1e5),
     ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
@@ -67,6 +71,7 @@ class ControllerSettings:
     plant: FurutaParams
     observed: tuple[bool, bool, bool, bool]
     use_friction: bool
+    wait_for_friction: bool
     filter_hz: float
     swing_up: bool
     stale_periods: int
@@ -82,7 +87,8 @@ def build_settings(v: dict) -> ControllerSettings:
     lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
                    sample_time=float(v['sample_time']))
     return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
-                              v['use_friction'], float(v['filter_hz']), v['swing_up'],
+                              v['use_friction'], v['friction_sync'] == 'same_stamp',
+                              float(v['filter_hz']), v['swing_up'],
                               int(v['stale_periods']), float(v['sample_time']))
 
 
@@ -95,6 +101,7 @@ class ControllerNode(Node):
         self.latch = FaultLatch()
         self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
         self._friction: dict[int, float] = {}
+        self._latest_friction = 0.0
         self._reference = np.zeros(4)
         self._last_state_ns: int | None = None
         self._states_seen = 0
@@ -132,8 +139,10 @@ class ControllerNode(Node):
         self._try_compute(stamp_ns(msg.header))
 
     def _on_friction(self, msg: FrictionEstimate) -> None:
-        self._friction[stamp_ns(msg.header)] = msg.torque
-        self._try_compute(stamp_ns(msg.header))
+        self._latest_friction = msg.torque
+        if self.settings.current.wait_for_friction:
+            self._friction[stamp_ns(msg.header)] = msg.torque
+            self._try_compute(stamp_ns(msg.header))
 
     def _try_compute(self, ns: int) -> None:
         s = self.settings.current
@@ -145,11 +154,16 @@ class ControllerNode(Node):
         if ns not in self._states['measured'] or (need_estimated and ns not in
                                                    self._states['estimated']):
             return
-        if s.use_friction and ns not in self._friction:
+        if s.use_friction and s.wait_for_friction and ns not in self._friction:
             return
         measured = self._states['measured'].pop(ns)
         estimated = self._states['estimated'].pop(ns, measured)
-        friction = self._friction.pop(ns, 0.0) if s.use_friction else 0.0
+        if not s.use_friction:
+            friction = 0.0
+        elif s.wait_for_friction:
+            friction = self._friction.pop(ns)
+        else:
+            friction = self._latest_friction
         for buffer in (*self._states.values(), self._friction):  # drop what can no longer match
             for old in [k for k in buffer if k < ns]:
                 del buffer[old]

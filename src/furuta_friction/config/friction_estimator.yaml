@@ -1,6 +1,6 @@
-# Parameters of the friction_estimator node (every one declared with its description and range;
+# Parameters of the friction_estimator node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
 #   ros2 run furuta_friction friction_estimator --ros-args --params-file friction_estimator.yaml
-# the defaults shown are the built-in ones).
 friction_estimator:
   ros__parameters:
     model: none  # friction model (furuta_friction.MODEL_NAMES) one of: none, coulomb, coulomb_stiction, coulomb_stribeck, coulomb_viscous, coulomb_regularized, dahl, lugre, lugre_freidovich, lugre_euler, lugre_observer_shiriaev, lugre_observer_freidovich

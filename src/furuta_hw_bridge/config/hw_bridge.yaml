@@ -1,6 +1,6 @@
-# Parameters of the hw_bridge node (every one declared with its description and range;
+# Parameters of the hw_bridge node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
 #   ros2 run furuta_hw_bridge hw_bridge --ros-args --params-file hw_bridge.yaml
-# the defaults shown are the built-in ones).
 hw_bridge:
   ros__parameters:
     port: /dev/ttyUSB0  # serial device of the interface board

@@ -4,6 +4,9 @@ The plant model (FurutaPlant, the same as plant_sim and the fast runner) runs in
 device rate; every period it reads the command frames that arrived, applies the latest voltage
 (zero once no valid command came for ``watchdog`` seconds, flagged in the sensor frame), advances
 the plant and writes one sensor frame. The bridge opens the pty's other end like a serial port.
+The pendulum is held at its initial state until ``release_after`` commands have arrived, as an
+operator releases the real pendulum once the loop runs (processes that start together on a small
+machine deliver the first commands irregularly).
 
     ros2 run furuta_hw_bridge device_emulator --link /tmp/furuta_tty   # prints the device path
 
@@ -32,12 +35,13 @@ class DeviceEmulator:
     """One interface board: frames in and out, the plant in between."""
 
     def __init__(self, fd: int, *, rate_hz: float = 1000.0, watchdog: float = 0.05,
-                 x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0), hold_until_command: bool = True,
+                 x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0), release_after: int = 100,
                  scaling: DeviceScaling | None = None) -> None:
         self.fd = fd
         self.period = 1.0 / rate_hz
         self.watchdog = watchdog
-        self.hold = hold_until_command
+        self.release_after = release_after
+        self.commands_received = 0
         self.scaling = scaling or DeviceScaling()
         self.plant = FurutaPlant(FurutaParams(k_u=self.scaling.k_u), FrictionParams(), x0=x0)
         self.parser = FrameParser()
@@ -72,10 +76,11 @@ class DeviceEmulator:
             if isinstance(frame, CommandFrame):
                 self.counts = frame.voltage if frame.flags & FLAG_ENABLE else 0
                 self.last_command = now
+                self.commands_received += 1
         flags = 0
         if now - self.last_command > self.watchdog:
             self.counts, flags = 0, FLAG_WATCHDOG
-        if not (self.hold and self.last_command == -math.inf):
+        if self.commands_received >= self.release_after:
             self.plant.advance(self.scaling.command_to_torque(self.counts), self.period)
         try:
             os.write(self.fd, self.sensor_frame(flags))
@@ -102,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--watchdog', type=float, default=0.05, help='command timeout [s]')
     parser.add_argument('--theta0', type=float, default=0.1, help='initial θ [rad]')
     parser.add_argument('--link', help='create a symlink to the device at this path')
+    parser.add_argument('--release-after', type=int, default=100,
+                        help='hold the pendulum until this many commands arrived')
     args = parser.parse_args(argv)
     master, slave = os.openpty()
     tty.setraw(slave)
@@ -112,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         link.symlink_to(device)
     print(device, flush=True)
     emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
-                              x0=(0.0, 0.0, args.theta0, 0.0))
+                              x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after)
     try:
         emulator.run()
     except KeyboardInterrupt:

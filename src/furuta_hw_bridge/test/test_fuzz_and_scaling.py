@@ -70,7 +70,8 @@ def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
     """The emulated board moves the arm on a command and zeroes the output when commands stop."""
     master, slave = os.openpty()
     tty.setraw(slave)
-    emulator = DeviceEmulator(master, rate_hz=1000, watchdog=0.02, x0=(0.0, 0.0, math.pi, 0.0))
+    emulator = DeviceEmulator(master, rate_hz=1000, watchdog=0.02, x0=(0.0, 0.0, math.pi, 0.0),
+                              release_after=1)
     os.set_blocking(slave, False)
     parser = FrameParser()
     now = time.monotonic()

@@ -1,6 +1,6 @@
-# Parameters of the plant_sim node (every one declared with its description and range;
+# Parameters of the plant_sim node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
 #   ros2 run furuta_plant_sim plant_sim --ros-args --params-file plant_sim.yaml
-# the defaults shown are the built-in ones).
 plant_sim:
   ros__parameters:
     rate_hz: 1000.0  # graph rate: control periods per second [1.0 .. 20000.0]
