@@ -9,11 +9,12 @@ the ``_pos`` value applies for φ̇ > 0 and the ``_neg`` value for φ̇ < 0.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from .fields import build_from_mapping, require_finite_numbers
 
 
 class FrictionParameterError(ValueError):
@@ -88,13 +89,7 @@ class FrictionParams:
 
     def __post_init__(self) -> None:
         """Refuse any value the models cannot use, naming the field."""
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise FrictionParameterError(field.name, value, 'must be a real number')
-            if not math.isfinite(value):
-                raise FrictionParameterError(field.name, value, 'must be finite')
-            object.__setattr__(self, field.name, float(value))
+        require_finite_numbers(self, FrictionParameterError)
         positive = ('v_s', 'sigma_0', 'v_d', 'delta_d', 'dahl_F_c', 'dahl_sigma_0',
                     'dahl_exponent', 'coulomb_reg_vel', 'rho_obs1', 'rho_obs2')
         non_negative = ('F_c_pos', 'F_c_neg', 'sigma_1', 'F_v_pos', 'F_v_neg', 'dahl_F_v',
@@ -129,11 +124,7 @@ class FrictionParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> FrictionParams:
         """Build from a mapping (e.g. a YAML section); unknown keys are refused by name."""
-        known = set(cls.field_names())
-        for key in values:
-            if key not in known:
-                raise FrictionParameterError(str(key), values[key], 'unknown friction parameter')
-        return cls(**dict(values))
+        return build_from_mapping(cls, values, FrictionParameterError, 'friction parameter')
 
     def replace(self, **changes: Any) -> FrictionParams:
         """Return a validated copy with some fields changed."""

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from furuta_friction.fields import build_from_mapping, require_finite_numbers
+
 from . import kernels
 
 GRAVITY = 9.81  # [m/s²]
@@ -74,15 +76,10 @@ class FurutaParams:
         """Fill J_P and refuse non-physical values, naming the field."""
         if self.J_P is None:
             object.__setattr__(self, 'J_P', self.m2 * self.L ** 2 / 12.0)
+        require_finite_numbers(self, PlantParameterError)
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise PlantParameterError(field.name, value, 'must be a real number')
-            if not math.isfinite(value):
-                raise PlantParameterError(field.name, value, 'must be finite')
-            if field.name != 'J_P' and value <= 0.0:
-                raise PlantParameterError(field.name, value, 'must be > 0')
-            object.__setattr__(self, field.name, float(value))
+            if field.name != 'J_P' and getattr(self, field.name) <= 0.0:
+                raise PlantParameterError(field.name, getattr(self, field.name), 'must be > 0')
         if self.J_P < 0.0:
             raise PlantParameterError('J_P', self.J_P, 'must be >= 0')
         vector = np.array([self.C1, self.C2, self.C3, self.J, self.R, self.g])
@@ -97,11 +94,7 @@ class FurutaParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> FurutaParams:
         """Build from a mapping (e.g. a YAML section); unknown keys are refused by name."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        for key in values:
-            if key not in known:
-                raise PlantParameterError(str(key), values[key], 'unknown plant parameter')
-        return cls(**dict(values))
+        return build_from_mapping(cls, values, PlantParameterError, 'plant parameter')
 
     def as_dict(self) -> dict[str, float]:
         """All parameters as a plain dict."""

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from furuta_friction.fields import build_from_mapping, require_finite_numbers
 from furuta_friction.params import FrictionParams
 
 from . import kernels
@@ -72,15 +73,12 @@ class PlantEffects:
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if field.name == 'arm_friction':
-                if not isinstance(value, bool):
-                    raise PlantParameterError(field.name, value, 'must be true or false')
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise PlantParameterError(field.name, value, 'must be a finite number')
+        if not isinstance(self.arm_friction, bool):
+            raise PlantParameterError('arm_friction', self.arm_friction, 'must be true or false')
+        delay = self.actuator_delay
+        if isinstance(delay, bool) or not isinstance(delay, (int, float)) or not math.isfinite(delay):
+            raise PlantParameterError('actuator_delay', delay, 'must be a finite number')
+        require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
                      'resonance_damping'):
             if getattr(self, name) < 0:
@@ -91,6 +89,7 @@ class PlantEffects:
         if not float(self.actuator_delay).is_integer() or self.actuator_delay < 0:
             raise PlantParameterError('actuator_delay', self.actuator_delay,
                                       'must be a whole number of samples >= 0')
+        object.__setattr__(self, 'actuator_delay', int(self.actuator_delay))  # 2.0 from YAML -> 2
         if self.position_friction_amplitude <= -1 or self.position_friction_amplitude >= 1:
             raise PlantParameterError('position_friction_amplitude',
                                       self.position_friction_amplitude, 'must be in (-1, 1)')
@@ -98,11 +97,7 @@ class PlantEffects:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> PlantEffects:
         """Build from a mapping; unknown keys are refused by name."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        for key in values:
-            if key not in known:
-                raise PlantParameterError(str(key), values[key], 'unknown plant effect')
-        return cls(**dict(values))
+        return build_from_mapping(cls, values, PlantParameterError, 'plant effect')
 
     @property
     def vector(self) -> np.ndarray:
