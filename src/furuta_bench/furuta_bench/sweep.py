@@ -189,6 +189,7 @@ def write_summary(results: list[dict[str, Any]], out_dir: str | pathlib.Path) ->
     fig, ax = plt.subplots(figsize=(max(6.0, 0.5 * len(results)), 4.0))
     ax.bar(range(len(results)), [r['Q11'] for r in results])
     ax.set_xticks(range(len(results)), [r['name'] for r in results], rotation=60, ha='right')
+    ax.set_yscale('log')  # the cycles' Q11 differ by decades; every Q11 is > 0
     ax.set_ylabel('Q11 [rad²] (eq. 3.20)')
     ax.set_title('sweep: mean squared arm error over the cycle window')
     fig.tight_layout()
