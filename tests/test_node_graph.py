@@ -120,9 +120,10 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """device_emulator behind a pty + hw_bridge, separate processes.
 
-    States arrive at the device rate, torque commands reach the device and turn the arm, and when
-    the commands stop the bridge's watchdog sends zero (the device's own watchdog is tested on the
-    emulator, test_fuzz_and_scaling); the bridge's status counts the frames.
+    Frames arrive at the device rate (the bridge's frame count; it publishes the newest of each
+    read), torque commands reach the device and turn the arm, and when the commands stop the
+    bridge's watchdog sends zero (the device's own watchdog is tested on the emulator,
+    test_fuzz_and_scaling).
     """
     states: list[tuple[float, float]] = []
     status: list[tuple[bytes, str, dict]] = []
@@ -143,8 +144,13 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert emulator.stdout.readline().startswith('/dev/pts/')
         graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}')
         assert spin_until(monitor, lambda: len(states) > 500, 60), graph.logs()
+        assert spin_until(monitor, lambda: bool(status), 10)
+        frames0, t0 = int(status[-1][2]['frames_ok']), time.monotonic()
         n0 = len(states)
-        assert spin_until(monitor, lambda: len(states) > n0 + 400, 2.0)  # ~500 states per second
+        assert spin_until(monitor, lambda: time.monotonic() - t0 > 3.0, 5)
+        rate = (int(status[-1][2]['frames_ok']) - frames0) / (time.monotonic() - t0)
+        assert 300 < rate < 700  # 500 Hz device; status is sampled at 2 Hz
+        assert len(states) > n0 + 100  # and states keep coming
         assert spin_until(monitor, lambda: pub.get_subscription_count() > 0, 10)
         phi0 = states[-1][0]
         deadline = time.monotonic() + 3.0
