@@ -31,12 +31,12 @@ def start(env: dict[str, str], logdir: str, package: str, exe: str, *params: str
     args = [FURUTA, 'run', package, exe]
     if params:
         args += ['--ros-args'] + [x for p in params for x in ('-p', p)]
-    log = open(os.path.join(logdir, exe + '.log'), 'w')  # noqa: SIM115
+    log = open(os.path.join(logdir, exe + '.log'), 'w')
     return subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
-def plant_status(node, seconds: float) -> dict[str, float]:  # noqa: ANN001
+def plant_status(node, seconds: float) -> dict[str, float]:
     """Latest plant_sim statistics after ``seconds`` of spinning."""
     latest: dict[str, float] = {}
 

@@ -22,20 +22,20 @@ import os
 # the goal is stated for one core: keep BLAS (used once by the LQ design) from spinning a second
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-import json  # noqa: E402
-import math  # noqa: E402
-import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import json
+import math
+import statistics
+import subprocess
+import sys
+import time
 
-import numpy as np  # noqa: E402
-from scipy.integrate import solve_ivp  # noqa: E402
+import numpy as np
+from scipy.integrate import solve_ivp
 
-from furuta_bench.lockstep import simulate  # noqa: E402
-from furuta_bench.scenario import Scenario  # noqa: E402
-from furuta_controller.lq import design_lq  # noqa: E402
-from furuta_plant_sim import kernels as pk  # noqa: E402
+from furuta_bench.lockstep import simulate
+from furuta_bench.scenario import Scenario
+from furuta_controller.lq import design_lq
+from furuta_plant_sim import kernels as pk
 
 PLAIN_PYTHON = dict(os.environ, NUMBA_DISABLE_JIT='1')
 

@@ -27,7 +27,7 @@ class Graph:
         args = [str(FURUTA), 'run', package, executable]
         if params:
             args += ['--ros-args'] + [x for p in params for x in ('-p', p)]
-        log = open(self.logdir / f'{executable}.log', 'w')  # noqa: SIM115 (closed with the process)
+        log = open(self.logdir / f'{executable}.log', 'w')
         proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         self.procs.append(proc)
@@ -70,7 +70,7 @@ class Graph:
         self.stop()
 
 
-def spin_until(node, condition: Callable[[], bool], timeout: float) -> bool:  # noqa: ANN001
+def spin_until(node, condition: Callable[[], bool], timeout: float) -> bool:
     """Spin ``node`` until ``condition()`` or ``timeout`` seconds."""
     import rclpy
     deadline = time.monotonic() + timeout

@@ -8,11 +8,11 @@ from ament_index_python.packages import get_package_share_directory
 
 pytest.importorskip('rclpy')
 
-from furuta_controller.controller_node import SPECS as CONTROLLER  # noqa: E402
-from furuta_controller.observer_node import SPECS as OBSERVER  # noqa: E402
-from furuta_friction.friction_estimator_node import parameter_specs  # noqa: E402
-from furuta_hw_bridge.hw_bridge_node import SPECS as HW_BRIDGE  # noqa: E402
-from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM  # noqa: E402
+from furuta_controller.controller_node import SPECS as CONTROLLER
+from furuta_controller.observer_node import SPECS as OBSERVER
+from furuta_friction.friction_estimator_node import parameter_specs
+from furuta_hw_bridge.hw_bridge_node import SPECS as HW_BRIDGE
+from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM
 
 
 @pytest.mark.parametrize(('package', 'node', 'specs'), [

@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 
 
-def to_parameter_value(value: Any):  # noqa: ANN201 (rcl_interfaces type imported lazily)
+def to_parameter_value(value: Any):
     """ParameterValue of a Python value (bool, int, float, str or a homogeneous list)."""
     from rcl_interfaces.msg import ParameterType, ParameterValue
 
@@ -43,7 +43,7 @@ def to_parameter_value(value: Any):  # noqa: ANN201 (rcl_interfaces type importe
     return pv
 
 
-def from_parameter_value(pv) -> Any:  # noqa: ANN001
+def from_parameter_value(pv) -> Any:
     """Python value of a ParameterValue."""
     from rclpy.parameter import parameter_value_to_python
     return parameter_value_to_python(pv)
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the node')
 
 
-def call(node, srv_type, name: str, request, timeout: float):  # noqa: ANN001, ANN201
+def call(node, srv_type, name: str, request, timeout: float):
     """Call a service and wait for the answer (None on timeout)."""
     import rclpy
     client = node.create_client(srv_type, name)
