@@ -115,15 +115,20 @@ def noise_table(scenario: Scenario) -> np.ndarray:
     return rng.standard_normal((scenario.n_samples, 4)) * np.asarray(scenario.sensor.noise_std)
 
 
-def _alpha(cutoff_hz: float, T: float) -> float:
-    return math.exp(-2.0 * math.pi * cutoff_hz * T) if cutoff_hz > 0 else 0.0
+def _lag_cutoff_hz(s: Scenario) -> float:
+    """Corner frequency of the actuator lag, 1/(2π τ) [Hz]; 0 (no lag) when τ = 0."""
+    lag = s.effects.actuator_lag
+    return 1.0 / (2.0 * math.pi * lag) if lag > 0 else 0.0
 
 
-@njit
-def _quantize(x: float, q: float) -> float:
-    if q <= 0.0:
-        return x
-    return q * math.floor(x / q + 0.5)
+def _loop_design(s: Scenario) -> tuple:
+    """LQ design, observer gain and initial estimate: the same for both backends."""
+    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
+                   R=s.controller.R, sample_time=s.sample_time)
+    obs = s.observer
+    H = high_gain_matrix(obs.roots_arm, obs.roots_pendulum, obs.eps_arm, obs.eps_pendulum)
+    x_hat0 = np.asarray(s.initial_state) + np.asarray(obs.initial_error)
+    return lq, H, x_hat0
 
 
 @njit
@@ -150,8 +155,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         filt_phi_dot = analog_alpha * filt_phi_dot + (1.0 - analog_alpha) * y[pk.PHI_DOT]
         filt_theta_dot = analog_alpha * filt_theta_dot + (1.0 - analog_alpha) * (
             y[pk.THETA_DOT] + y[pk.Q_DOT])
-        x_meas[0] = _quantize(y[pk.PHI] + noise[k, 0], quantization)
-        x_meas[2] = _quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], quantization)
+        x_meas[0] = pk.quantize(y[pk.PHI] + noise[k, 0], quantization)
+        x_meas[2] = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], quantization)
         if analog:
             x_meas[1] = filt_phi_dot + noise[k, 1]
             x_meas[3] = filt_theta_dot + noise[k, 3]
@@ -208,22 +213,18 @@ def _simulate_compiled(s: Scenario) -> Tape:
     n, T = s.n_samples, s.sample_time
     y = np.zeros(pk.N_PLANT_STATE)
     y[:4] = s.initial_state
-    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
-                   R=s.controller.R, sample_time=T)
-    obs = s.observer
-    H = high_gain_matrix(obs.roots_arm, obs.roots_pendulum, obs.eps_arm, obs.eps_pendulum)
-    x_hat = np.asarray(s.initial_state) + np.asarray(obs.initial_error)
-    lag = s.effects.actuator_lag
+    lq, H, x_hat = _loop_design(s)
+    pole = FirstOrderLowPass.pole
     out = np.zeros((n, 8))
     states = np.zeros((n, 4, 4))
     _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
                   s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
-                  s.sensor.velocity == 'analog_filter', _alpha(s.sensor.analog_filter_hz, T), H,
+                  s.sensor.velocity == 'analog_filter', pole(s.sensor.analog_filter_hz, T), H,
                   x_hat, lq.K, np.array(s.controller.observed_mask, dtype=np.bool_),
-                  _alpha(s.controller.filter_hz, T), s.plant.torque_limit,
+                  pole(s.controller.filter_hz, T), s.plant.torque_limit,
                   model_code(s.estimator.model), np.array(s.estimator.params.vector),
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
-                  math.exp(-T / lag) if lag > 0 else 0.0, 1.0 + s.effects.motor_gain_error,
+                  pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
                   reference_table(s), out, states)
     return _tape(s, out, states)
 
@@ -233,13 +234,9 @@ def _simulate_python(s: Scenario) -> Tape:
     n, T = s.n_samples, s.sample_time
     plant = FurutaPlant(s.plant, s.plant_friction, s.effects, x0=s.initial_state,
                         min_substeps=MIN_SUBSTEPS)
-    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
-                   R=s.controller.R, sample_time=T)
+    lq, H, x_hat0 = _loop_design(s)
     controller = SwingUpController(s.plant, lq) if s.controller.swing_up else lq
-    obs = s.observer
-    observer = HighGainObserver(s.plant, T, high_gain_matrix(obs.roots_arm, obs.roots_pendulum,
-                                                             obs.eps_arm, obs.eps_pendulum),
-                                x0=np.asarray(s.initial_state) + np.asarray(obs.initial_error))
+    observer = HighGainObserver(s.plant, T, H, x0=x_hat0)
     estimator = make_estimator(s.estimator.model, s.estimator.params, T)
     analog = s.sensor.velocity == 'analog_filter'
     arm_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T, initial=plant.y[pk.PHI_DOT])
@@ -247,8 +244,7 @@ def _simulate_python(s: Scenario) -> Tape:
                                     initial=plant.y[pk.THETA_DOT] + plant.y[pk.Q_DOT])
     command_filter = FirstOrderLowPass(s.controller.filter_hz, T) if s.controller.filter_hz > 0 \
         else None
-    lag = FirstOrderLowPass(1.0 / (2 * math.pi * s.effects.actuator_lag), T) \
-        if s.effects.actuator_lag > 0 else None
+    lag = FirstOrderLowPass(_lag_cutoff_hz(s), T) if s.effects.actuator_lag > 0 else None
     delay_line = collections.deque([0.0] * (s.effects.actuator_delay + 1),
                                    maxlen=s.effects.actuator_delay + 1)
     noise, xref = noise_table(s), reference_table(s)
@@ -261,9 +257,9 @@ def _simulate_python(s: Scenario) -> Tape:
         v_arm = arm_filter.step(y[pk.PHI_DOT])
         v_pend = pend_filter.step(y[pk.THETA_DOT] + y[pk.Q_DOT])
         x_meas = np.array([
-            _quantize(y[pk.PHI] + noise[k, 0], q),
+            pk.quantize(y[pk.PHI] + noise[k, 0], q),
             (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
-            _quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q),
+            pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q),
             (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
         x_hat = observer.estimate
         x_ctrl = np.where(observed, x_hat, x_meas)

@@ -30,8 +30,15 @@ class FirstOrderLowPass:
                 raise FrictionParameterError(name, value, 'must be a finite number > 0')
         self.cutoff_hz = float(cutoff_hz)
         self.sample_time = float(sample_time)
-        self.alpha = math.exp(-2.0 * math.pi * self.cutoff_hz * self.sample_time)
+        self.alpha = self.pole(self.cutoff_hz, self.sample_time)
         self.y = float(initial)
+
+    @staticmethod
+    def pole(cutoff_hz: float, sample_time: float) -> float:
+        """α = exp(-2π f_c T): the sampled pole; 0 for f_c = 0 (no filtering, y = u)."""
+        if cutoff_hz <= 0.0:
+            return 0.0
+        return math.exp(-2.0 * math.pi * cutoff_hz * sample_time)
 
     def reset(self, value: float = 0.0) -> None:
         """Set the filter output (and state) to ``value``."""

@@ -53,6 +53,14 @@ def accelerations(phi_dot: float, theta: float, theta_dot: float, arm_torque: fl
 
 
 @njit
+def quantize(x: float, q: float) -> float:
+    """Angle sensor of resolution q [rad] (round half up); q <= 0 is an ideal sensor."""
+    if q <= 0.0:
+        return x
+    return q * math.floor(x / q + 0.5)
+
+
+@njit
 def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
     """Multiplier of the plant's arm friction: position harmonic times slow drift (unmodelled effects).
 

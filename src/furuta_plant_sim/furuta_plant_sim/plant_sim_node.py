@@ -39,6 +39,7 @@ from furuta_friction.ros_support import (
     stamp_ns,
 )
 
+from . import kernels
 from .model import FurutaParams
 from .plant import FurutaPlant, PlantEffects
 
@@ -108,8 +109,7 @@ class PlantSimNode(Node):
             self._clock_pub.publish(clock)
         x = self.plant.state
         q = self.settings.current['quantization']
-        if q > 0:
-            x[[0, 2]] = np.round(x[[0, 2]] / q) * q
+        x[0], x[2] = kernels.quantize(x[0], q), kernels.quantize(x[2], q)  # as the fast runner
         self._sent[self._state_ns] = time.perf_counter()
         self._state_pub.publish(self._state_ns, x)
 
