@@ -59,13 +59,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def call(node, srv_type, name: str, request, timeout: float):
-    """Call a service and wait for the answer (None on timeout)."""
+    """Call a service and wait for the answer; LookupError when the node does not answer."""
     import rclpy
     client = node.create_client(srv_type, name)
     if not client.wait_for_service(timeout_sec=timeout):
-        return None
+        raise LookupError(name)
     future = client.call_async(request)
     rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if future.result() is None:
+        raise LookupError(name)
     return future.result()
 
 
@@ -89,9 +91,6 @@ def main(args: argparse.Namespace) -> int:
             request = SetParameters.Request(parameters=[Parameter(
                 name=args.name, value=to_parameter_value(yaml.safe_load(args.value)))])
             response = call(node, SetParameters, f'{target}/set_parameters', request, args.timeout)
-            if response is None:
-                print(f'furuta param: node {target} not found', file=sys.stderr)
-                return 1
             result = response.results[0]
             if not result.successful:
                 print(f'Setting parameter failed: {result.reason}', file=sys.stderr)
@@ -100,9 +99,6 @@ def main(args: argparse.Namespace) -> int:
         elif args.verb == 'get':
             response = call(node, GetParameters, f'{target}/get_parameters',
                             GetParameters.Request(names=[args.name]), args.timeout)
-            if response is None:
-                print(f'furuta param: node {target} not found', file=sys.stderr)
-                return 1
             if not response.values or response.values[0].type == 0:
                 print(f'Parameter not set: {args.name}', file=sys.stderr)
                 return 1
@@ -110,17 +106,11 @@ def main(args: argparse.Namespace) -> int:
         elif args.verb == 'list':
             response = call(node, ListParameters, f'{target}/list_parameters',
                             ListParameters.Request(), args.timeout)
-            if response is None:
-                print(f'furuta param: node {target} not found', file=sys.stderr)
-                return 1
             for name in sorted(response.result.names):
                 print(f'  {name}')
         else:
             response = call(node, DescribeParameters, f'{target}/describe_parameters',
                             DescribeParameters.Request(names=[args.name]), args.timeout)
-            if response is None:
-                print(f'furuta param: node {target} not found', file=sys.stderr)
-                return 1
             d = response.descriptors[0]
             print(f'Parameter name: {d.name}\n  Description: {d.description}')
             for r in d.floating_point_range:
@@ -130,6 +120,9 @@ def main(args: argparse.Namespace) -> int:
             if d.additional_constraints:
                 print(f'  Constraints: {d.additional_constraints}')
         return 0
+    except LookupError:
+        print(f'furuta param: node {target} not found', file=sys.stderr)
+        return 1
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -25,6 +24,7 @@ from furuta_friction.ros_support import (
     CONTRACT_QOS,
     ParameterSnapshot,
     ParamSpec,
+    StatusPublisher,
     TorquePublisher,
     spin,
     stamp_ns,
@@ -107,7 +107,7 @@ class ControllerNode(Node):
         self._states_seen = 0
         self._active = None
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
-        self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self._status = StatusPublisher(self, 'controller', 'furuta')
         self.create_subscription(FurutaState, '/furuta/measured_state',
                                  lambda m: self._on_state(m, 'measured'), CONTRACT_QOS)
         # the observer's estimate only when some state is fed back from it (saves a message)
@@ -203,14 +203,8 @@ class ControllerNode(Node):
         return response
 
     def _publish_status(self) -> None:
-        status = DiagnosticStatus(name='controller', hardware_id='furuta')
-        status.level = DiagnosticStatus.ERROR if self.latch.active else DiagnosticStatus.OK
-        status.message = '; '.join(self.latch.reasons + (['emergency stop'] if
-                                                          self.latch.emergency_stop else [])) or 'ok'
-        status.values = [KeyValue(key='fault_latched', value=str(self.latch.active).lower())]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._status.publish(msg)
+        faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
+        self._status.publish(faults, {'fault_latched': str(self.latch.active).lower()})
 
 
 def main(args: list[str] | None = None) -> None:

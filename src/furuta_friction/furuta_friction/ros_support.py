@@ -5,7 +5,7 @@
   own, validates the whole candidate set with the core's own constructor and, only if that
   succeeds, swaps one immutable snapshot that the loop reads once per tick
   (generate_parameter_library's pattern). A refusal names the parameter and keeps the old value.
-* message conversions for the topic contract;
+* message conversions and publishers for the topic contract and /furuta/status;
 * :func:`spin`: the EventsExecutor driven by ``spin_once`` (its ``spin()`` is broken in the
   Jazzy wheels, ../shared/notes/ros2-from-pip.md), with the shutdown handling of ros2/examples.
 """
@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
@@ -132,12 +133,17 @@ def set_stamp(header: Any, ns: int) -> None:
     header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
+def fill_state(msg: FurutaState, ns: int, x: Sequence[float]) -> FurutaState:
+    """Write stamp ``ns`` and state (φ, φ̇, θ, θ̇) into ``msg``; returns it."""
+    set_stamp(msg.header, ns)
+    msg.phi, msg.phi_dot, msg.theta, msg.theta_dot = (float(x[0]), float(x[1]), float(x[2]),
+                                                      float(x[3]))
+    return msg
+
+
 def state_message(ns: int, x: Sequence[float]) -> FurutaState:
     """FurutaState with stamp ``ns`` and state (φ, φ̇, θ, θ̇)."""
-    msg = FurutaState(phi=float(x[0]), phi_dot=float(x[1]), theta=float(x[2]),
-                      theta_dot=float(x[3]))
-    set_stamp(msg.header, ns)
-    return msg
+    return fill_state(FurutaState(), ns, x)
 
 
 def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
@@ -145,12 +151,16 @@ def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
     return (msg.phi, msg.phi_dot, msg.theta, msg.theta_dot)
 
 
-def torque_message(ns: int, torque: float) -> WrenchStamped:
-    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
-    msg = WrenchStamped()
+def fill_torque(msg: WrenchStamped, ns: int, torque: float) -> WrenchStamped:
+    """Write stamp ``ns`` and a torque about the motor axis (wrench.torque.z) [Nm] into ``msg``."""
     set_stamp(msg.header, ns)
     msg.wrench.torque.z = float(torque)
     return msg
+
+
+def torque_message(ns: int, torque: float) -> WrenchStamped:
+    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
+    return fill_torque(WrenchStamped(), ns, torque)
 
 
 class StatePublisher:
@@ -162,11 +172,7 @@ class StatePublisher:
 
     def publish(self, ns: int, x: Sequence[float]) -> None:
         """Publish state x with stamp ns."""
-        m = self._msg
-        set_stamp(m.header, ns)
-        m.phi, m.phi_dot, m.theta, m.theta_dot = (float(x[0]), float(x[1]), float(x[2]),
-                                                  float(x[3]))
-        self._pub.publish(m)
+        self._pub.publish(fill_state(self._msg, ns, x))
 
 
 class TorquePublisher:
@@ -178,9 +184,26 @@ class TorquePublisher:
 
     def publish(self, ns: int, torque: float) -> None:
         """Publish a torque [Nm] with stamp ns."""
-        set_stamp(self._msg.header, ns)
-        self._msg.wrench.torque.z = float(torque)
-        self._pub.publish(self._msg)
+        self._pub.publish(fill_torque(self._msg, ns, torque))
+
+
+class StatusPublisher:
+    """One node's DiagnosticStatus on /furuta/status (diagnostic_msgs), stamped now."""
+
+    def __init__(self, node: Node, name: str, hardware_id: str) -> None:
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self.name, self.hardware_id = name, hardware_id
+
+    def publish(self, faults: Sequence[str], values: dict[str, str], ok_message: str = 'ok') -> None:
+        """ERROR with the faults joined as the message, or OK; ``values`` as key/value pairs."""
+        status = DiagnosticStatus(name=self.name, hardware_id=self.hardware_id,
+                                  level=DiagnosticStatus.ERROR if faults else DiagnosticStatus.OK,
+                                  message='; '.join(faults) or ok_message)
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(msg)
 
 
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:

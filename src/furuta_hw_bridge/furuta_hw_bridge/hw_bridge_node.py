@@ -17,7 +17,6 @@ import dataclasses
 import threading
 
 import serial
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
@@ -26,6 +25,7 @@ from furuta_friction.ros_support import (
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
+    StatusPublisher,
     TorquePublisher,
     spin,
 )
@@ -71,7 +71,7 @@ class HwBridgeNode(Node):
         self._faults: list[str] = []
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
-        self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self._status = StatusPublisher(self, 'hw_bridge', self.port.port)
         self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_command,
                                  CONTRACT_QOS)
         self._running = True
@@ -132,18 +132,12 @@ class HwBridgeNode(Node):
                 self._faults.append('no sensor frames')
 
     def _publish_status(self) -> None:
-        status = DiagnosticStatus(name='hw_bridge', hardware_id=self.port.port)
         faults = self._faults + (['device watchdog tripped'] if
                                  self._device_flags & FLAG_WATCHDOG else [])
-        status.level = DiagnosticStatus.ERROR if faults else DiagnosticStatus.OK
-        status.message = '; '.join(faults) or 'ok'
-        status.values = [KeyValue(key='frames_ok', value=str(self.parser.frames_ok)),
-                         KeyValue(key='bad_crc', value=str(self.parser.bad_crc)),
-                         KeyValue(key='frames_skipped', value=str(self.frames_skipped)),
-                         KeyValue(key='theta_from_top', value=str(self.theta.using_top).lower())]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._status.publish(msg)
+        self._status.publish(faults, {'frames_ok': str(self.parser.frames_ok),
+                                      'bad_crc': str(self.parser.bad_crc),
+                                      'frames_skipped': str(self.frames_skipped),
+                                      'theta_from_top': str(self.theta.using_top).lower()})
 
     def destroy_node(self) -> None:
         """Leave the motor without torque, then close the port."""

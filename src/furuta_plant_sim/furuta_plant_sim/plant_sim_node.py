@@ -22,7 +22,6 @@ import pathlib
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -34,6 +33,7 @@ from furuta_friction.ros_support import (
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
+    StatusPublisher,
     TorquePublisher,
     spin,
     stamp_ns,
@@ -90,7 +90,7 @@ class PlantSimNode(Node):
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
-        self._status = self.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self._status = StatusPublisher(self, 'plant_sim', 'furuta_sim')
         self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
         self.create_timer(1.0, self._publish_status)
         if self.lockstep:
@@ -164,13 +164,8 @@ class PlantSimNode(Node):
                 'steps_per_second': self.periods / elapsed if elapsed > 0 else 0.0}
 
     def _publish_status(self) -> None:
-        status = DiagnosticStatus(name='plant_sim', hardware_id='furuta_sim',
-                                  level=DiagnosticStatus.OK, message='running')
-        status.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in self.statistics().items()]
-        status.values.append(KeyValue(key='theta', value=f'{self.plant.state[2]:.6g}'))
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._status.publish(msg)
+        values = {**self.statistics(), 'theta': self.plant.state[2]}
+        self._status.publish([], {k: f'{v:.6g}' for k, v in values.items()}, ok_message='running')
 
 
 def main(args: list[str] | None = None) -> None:
