@@ -101,15 +101,17 @@ def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, stora
         events = [(start_ns, 0), (end_ns, 1)]
         raw = {topic: rec.tobytes() for topic, rec in streams.items()}
         size = {topic: rec.dtype.itemsize for topic, rec in streams.items()}
+
+        def write_marker(ev_ns: int, event: int) -> None:
+            writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
+                event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
+
         for k, stamp in enumerate(stamps.tolist()):
             while events and events[0][0] <= stamp:
-                ev_ns, event = events.pop(0)
-                writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
-                    event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
+                write_marker(*events.pop(0))
             for topic, blob in raw.items():
                 n = size[topic]
                 writer.write(connections[topic], stamp, blob[k * n:(k + 1) * n])
-        for ev_ns, event in events:
-            writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
-                event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
+        for ev_ns, event in events:  # the END of a window that closes with the run
+            write_marker(ev_ns, event)
     return path

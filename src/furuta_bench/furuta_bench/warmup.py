@@ -22,7 +22,7 @@ from .scenario import Scenario
 def main() -> None:
     """Touch every kernel entry point the runner and the nodes use."""
     started = time.perf_counter()
-    simulate(scenario=Scenario(duration=0.001, **{}).with_changes(**{'cycle.duration': 0.001}))
+    simulate(scenario=Scenario(duration=0.001).with_changes(**{'cycle.duration': 0.001}))
     FurutaPlant(FurutaParams(), FrictionParams(), x0=(0, 0, 0.1, 0)).advance(0.0, 1e-3)
     HighGainObserver(FurutaParams(), 1e-3).update(0.0, 0.1, 0.0)
     for model in MODEL_NAMES:
