@@ -14,6 +14,7 @@ the magnitude of a torque, which is numerically kinder (section 3.1.4).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -78,13 +79,17 @@ def lugre_force_original(z_rad: float, v: float, p: FrictionParams) -> float:
 
 def steady_state_force(v: np.ndarray | float, p: FrictionParams) -> np.ndarray:
     """Steady-state friction at constant velocity, eq. 4.8: ``g(v) sgn(v) + F_v v`` [Nm]."""
+    def at(x: float) -> float:
+        coulomb = 0.0 if x == 0.0 else math.copysign(stribeck_level(x, p), x)
+        return coulomb + viscous(x, p)
+
+    return _per_velocity(at, v)
+
+
+def _per_velocity(f: Callable[[float], float], v: np.ndarray | float) -> np.ndarray:
+    """Evaluate a scalar kernel function at every velocity of ``v`` (one implementation)."""
     v_arr = np.asarray(v, dtype=float)
-    pos = v_arr > 0
-    neg = v_arr < 0
-    g = np.where(pos, p.F_c_pos + (p.F_s_pos - p.F_c_pos) * np.exp(-(v_arr / p.v_s) ** 2),
-                 p.F_c_neg + (p.F_s_neg - p.F_c_neg) * np.exp(-(v_arr / p.v_s) ** 2))
-    f_v = np.where(v_arr >= 0, p.F_v_pos, p.F_v_neg)
-    return np.where(pos, g, 0.0) - np.where(neg, g, 0.0) + f_v * v_arr
+    return np.array([f(float(x)) for x in v_arr.ravel()]).reshape(v_arr.shape)
 
 
 def passivity_bound(p: FrictionParams, side: str = 'pos') -> float:
@@ -110,7 +115,7 @@ def passivity_report(p: FrictionParams, velocities: np.ndarray) -> dict[str, np.
     holds once σ1(v) has decayed.
     """
     v = np.asarray(velocities, dtype=float)
-    sigma1 = p.sigma_1 * np.exp(-np.abs(v / p.v_d) ** p.delta_d)
+    sigma1 = _per_velocity(lambda x: damping(x, p), v)
     bound = np.where(v >= 0, passivity_bound(p, 'pos'), passivity_bound(p, 'neg'))
     return {'velocity': v, 'sigma_1_v': sigma1, 'bound': bound, 'passive': sigma1 <= bound}
 
@@ -118,8 +123,8 @@ def passivity_report(p: FrictionParams, velocities: np.ndarray) -> dict[str, np.
 def dissipativity_report(p: FrictionParams, velocities: np.ndarray) -> dict[str, np.ndarray]:
     """Where the state equation is dissipative: ``0 <= σ1(v) <= 4 σ0 g(v)/|v|`` (section 5.2)."""
     v = np.asarray(velocities, dtype=float)
-    sigma1 = p.sigma_1 * np.exp(-np.abs(v / p.v_d) ** p.delta_d)
-    g = np.array([stribeck_level(float(x), p) for x in v])
+    sigma1 = _per_velocity(lambda x: damping(x, p), v)
+    g = _per_velocity(lambda x: stribeck_level(x, p), v)
     with np.errstate(divide='ignore'):
         bound = np.where(v == 0.0, np.inf, 4.0 * p.sigma_0 * g / np.abs(v))
     return {'velocity': v, 'sigma_1_v': sigma1, 'bound': bound,
