@@ -8,6 +8,7 @@ from ament_index_python.packages import get_package_share_directory
 
 pytest.importorskip('rclpy')
 
+from furuta_bench.bench_node import SPECS as BENCH
 from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
 from furuta_friction.friction_estimator_node import parameter_specs
@@ -21,6 +22,7 @@ from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM
     ('furuta_controller', 'observer', OBSERVER),
     ('furuta_plant_sim', 'plant_sim', PLANT_SIM),
     ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE),
+    ('furuta_bench', 'bench', BENCH),
 ])
 def test_parameter_file_matches_the_declarations(package: str, node: str, specs: list) -> None:
     """Installed share/<pkg>/config/<node>.yaml in ros__parameters form."""
@@ -28,5 +30,6 @@ def test_parameter_file_matches_the_declarations(package: str, node: str, specs:
     values = yaml.safe_load(path.read_text())[node]['ros__parameters']
     assert list(values) == [s.name for s in specs]
     for spec in specs:
-        assert values[spec.name] == pytest.approx(spec.default), spec.name
+        numeric = isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool)
+        assert values[spec.name] == (pytest.approx(spec.default) if numeric else spec.default), spec.name
         assert spec.description  # one declaration each, with a description

@@ -1,12 +1,15 @@
 """`make demo`: the friction-compensation comparison of chapters 5 and 6.2.1 on the simulated plant.
 
 Runs the zero, step and chirp cycles (section 3.2.2) for no compensation, Coulomb, Dahl, LuGre
-(Freidovich-discretised) and the closed-loop friction observers 1 and 2 on the fast lockstep runner
-(10 kHz, plant with continuous Table C.2 LuGre friction, state feedback and high-gain observer
-feedback), in parallel, one bag per run, and prints Q11 (eq. 3.20) per cycle and scheme, the
-limit cycle without compensation, and a bar chart like Figs. 5.6-5.8.
+(Freidovich-discretised) and friction observer 2 (the closed-loop LuGre observer of section
+3.1.5, `lugre_observer_freidovich`), each repeated with its own sensor-noise seed, on the fast
+lockstep runner (10 kHz, plant with continuous Table C.2 LuGre friction), with state feedback and
+with high-gain-observer feedback. Every run is recorded as a bag; the bags are then scored by the
+same offline scorer as `furuta score` (Q11 of eq. 3.20, mean and sample std over repeats, eq.
+3.21, Welch's t-test against no compensation), the comparison table is printed and the bar
+charts written (like Figs. 6.8-6.13). The thesis's two findings are checked against the numbers.
 
-    . env.sh && python tools/demo.py [-o OUT]
+    . env.sh && python tools/demo.py [-o OUT] [--repeats N]
 """
 
 from __future__ import annotations
@@ -18,15 +21,19 @@ import time
 
 import numpy as np
 
+from furuta_bench import score
 from furuta_bench.cmd_sweep import progress_bar
 from furuta_bench.lockstep import simulate
 from furuta_bench.scenario import Scenario
-from furuta_bench.sweep import Sweep, SweepRun, run_sweep, write_summary
+from furuta_bench.sweep import Sweep, SweepRun, repeated, run_sweep
 
-SCHEMES = ('none', 'coulomb', 'dahl', 'lugre_freidovich', 'lugre_observer_shiriaev',
-           'lugre_observer_freidovich')
+SCHEMES = ('none', 'coulomb', 'dahl', 'lugre_freidovich', 'lugre_observer_freidovich')
 CYCLES = ('zero', 'step', 'chirp')
 FEEDBACK = ('state', 'observer')
+OPEN_LOOP, OBSERVER = 'lugre_freidovich', 'lugre_observer_freidovich'
+#: white sensor noise per state [rad, rad/s]: gives the repeats their scatter (about an encoder
+#: count on the angles, a few mrad/s on the velocities)
+NOISE_STD = (1e-4, 5e-3, 1e-4, 5e-3)
 
 
 def limit_cycle(feedback: str) -> tuple[float, float]:
@@ -38,36 +45,69 @@ def limit_cycle(feedback: str) -> tuple[float, float]:
     return float(np.ptp(phi)), float(np.sum(signs[1:] != signs[:-1]) / 2 / 10.0)
 
 
+def findings(groups: list[score.GroupScore]) -> list[str]:
+    """The two findings of section 6.2.1, checked on these numbers."""
+    q = {(g.cycle, g.scheme): float(g.Q_mean[0, 0]) for g in groups}
+    out = []
+    for cycle in CYCLES:
+        worse = [s for s in SCHEMES[1:] if q[(cycle, s)] >= q[(cycle, 'none')]]
+        out.append(f'  {cycle:<6} compensation lowers Q11 for every scheme: '
+                   + ('yes' if not worse else f'NO ({", ".join(worse)} not below none)'))
+    by = {(g.cycle, g.scheme): g for g in groups}
+    for cycle in ('step', 'chirp'):
+        c = score.compare(by[(cycle, OBSERVER)], by[(cycle, OPEN_LOOP)])
+        out.append(f'  {cycle:<6} closed-loop observer 2 vs open-loop LuGre: {c.ratio:.2f}x, '
+                   f'p = {c.p_value:.2g} ' + ('(worse, as in the thesis)' if c.ratio > 1 else '(NOT worse)'))
+    return out
+
+
+def run_comparison(out: pathlib.Path, repeats: int, feedback: tuple[str, ...] = FEEDBACK,
+                   duration: float = 20.0) -> dict[str, list[score.GroupScore]]:
+    """Run and record every (feedback, cycle, scheme, repeat); score the bags per feedback."""
+    runs = repeated([SweepRun(f'{fb}/{cycle}/{scheme}', {'estimator.model': scheme,
+                                                        'cycle.kind': cycle,
+                                                        'controller.feedback': fb})
+                     for fb in feedback for cycle in CYCLES for scheme in SCHEMES], repeats, 0)
+    base = Scenario(duration=duration).with_changes(**{'sensor.noise_std': NOISE_STD,
+                                                       'cycle.duration': duration})
+    sweep = Sweep(base=base, runs=tuple(runs), decimate=10)
+    print(f'demo: {len(runs)} runs of {duration:g} s at 10 kHz on the lockstep runner, recorded at '
+          f'1 kHz -> {out}', file=sys.stderr)
+    results = run_sweep(sweep, out, progress=progress_bar)
+    groups = {}
+    for fb in feedback:
+        problems: list[str] = []
+        windows = [w for r in results if r['name'].startswith(f'{fb}/')
+                   for w in score.score_bag(r['bag'], problems=problems)]
+        for p in problems:
+            print(f'demo: {p}', file=sys.stderr)
+        groups[fb] = score.group_scores(windows)
+    return groups
+
+
 def main() -> int:
-    """Run, print, plot."""
+    """Run, record, score, print, plot."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', default=f'out/demo-{time.strftime("%Y%m%d-%H%M%S")}')
+    parser.add_argument('--repeats', type=int, default=3)
     args = parser.parse_args()
     out = pathlib.Path(args.output)
     out.mkdir(parents=True, exist_ok=False)
     started = time.perf_counter()
-    runs = tuple(SweepRun(f'{fb}/{cycle}/{scheme}', {'estimator.model': scheme,
-                                                      'cycle.kind': cycle,
-                                                      'controller.feedback': fb})
-                 for fb in FEEDBACK for cycle in CYCLES for scheme in SCHEMES)
-    sweep = Sweep(base=Scenario(duration=20.0), runs=runs, decimate=10)
-    print(f'demo: {len(runs)} runs of 20 s at 10 kHz on the lockstep runner -> {out}',
-          file=sys.stderr)
-    results = {r['name']: r for r in run_sweep(sweep, out, progress=progress_bar)}
-    write_summary(list(results.values()), out)
-    for fb in FEEDBACK:
-        print(f'\nQ11 [rad²] over the cycle window, {fb} feedback (eq. 3.20):')
-        print(f"{'cycle':<6}" + ''.join(f'{s:>27}' for s in SCHEMES))
-        for cycle in CYCLES:
-            q = [results[f'{fb}/{cycle}/{s}']['Q11'] for s in SCHEMES]
-            best = min(q[1:])
-            print(f'{cycle:<6}' + ''.join(f'{v:>26.3e}{"*" if v == best else " "}' for v in q))
-    print('\n* lowest with compensation. Limit cycle without compensation (last 10 s of 40 s):')
+    groups = run_comparison(out, args.repeats)
+    for fb, gs in groups.items():
+        print(f'\n=== {fb} feedback, {args.repeats} repeats (scored from the bags) ===')
+        print(score.format_table(gs, score.comparisons(gs)))
+        print('findings of section 6.2.1:')
+        print('\n'.join(findings(gs)))
+        score.plot_groups(gs, out / f'q11_{fb}.png')
+    print('\nLimit cycle without compensation (last 10 s of 40 s, no noise):')
     for fb in FEEDBACK:
         p2p, freq = limit_cycle(fb)
         print(f'  {fb} feedback: φ peak-to-peak {p2p:.3f} rad at {freq:.2f} Hz')
-    print(f'\nbags, results and summary.png in {out}; wall time {time.perf_counter() - started:.0f} s')
+    print(f'\nbags in {out}/<feedback>/<cycle>/<scheme>/r<k>/bag; plots q11_state.png, '
+          f'q11_observer.png; wall time {time.perf_counter() - started:.0f} s')
     return 0
 
 

@@ -10,6 +10,7 @@ import pathlib
 
 import yaml
 
+from furuta_bench.bench_node import SPECS as BENCH
 from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
 from furuta_friction.friction_estimator_node import parameter_specs
@@ -21,11 +22,12 @@ NODES = [('furuta_friction', 'friction_estimator', parameter_specs()),
          ('furuta_controller', 'controller', CONTROLLER),
          ('furuta_controller', 'observer', OBSERVER),
          ('furuta_plant_sim', 'plant_sim', PLANT_SIM),
-         ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE)]
+         ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE),
+         ('furuta_bench', 'bench', BENCH)]
 
 
 def main() -> None:
-    """Write the five files."""
+    """Write the six files."""
     for package, node, specs in NODES:
         lines = [f'# Parameters of the {node} node, written by tools/write_param_files.py from its',
                  '# declarations (the defaults are the built-in ones):',

@@ -22,7 +22,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'furuta = furuta_bench.cli:main'
+            'furuta = furuta_bench.cli:main',
+            'recorder = furuta_bench.recorder_node:main',
+            'player = furuta_bench.player_node:main',
+            'bench = furuta_bench.bench_node:main',
         ],
     },
 )

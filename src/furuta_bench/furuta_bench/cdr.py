@@ -114,3 +114,32 @@ def encode_wrench_torques(stamps_ns: np.ndarray, torque_z: np.ndarray, frame_id:
 def decode_records(blob: bytes | np.ndarray, dtype: np.ndarray | np.dtype) -> np.ndarray:
     """Decode concatenated records of one layout (all messages of a topic with fixed strings)."""
     return np.frombuffer(blob, dtype=dtype)
+
+
+def _read_string(body: bytes, pos: int) -> tuple[str, int]:
+    pos = _align(pos, 4)
+    (n,) = np.frombuffer(body, '<u4', 1, pos)
+    return body[pos + 4:pos + 3 + int(n)].decode(errors='replace'), pos + 4 + int(n)
+
+
+def decode_cycle_marker(payload: bytes) -> dict:
+    """Fields of one furuta_interfaces/msg/CycleMarker (few per run: a plain parse).
+
+    Returns ``stamp_ns``, ``event``, ``cycle``, ``scheme``, ``repeat`` and ``duration_s``; raises
+    ValueError for a payload that is not one.
+    """
+    body = bytes(payload[4:])
+    try:
+        sec, nanosec = (int(v) for v in np.frombuffer(body, '<i4', 2, 0))
+        _, pos = _read_string(body, 8)
+        event = body[pos]
+        cycle, pos = _read_string(body, pos + 1)
+        scheme, pos = _read_string(body, pos)
+        pos = _align(pos, 4)
+        repeat = int(np.frombuffer(body, '<u4', 1, pos)[0])
+        pos = _align(pos + 4, 8)
+        duration = float(np.frombuffer(body, '<f8', 1, pos)[0])
+    except (ValueError, IndexError) as exc:
+        raise ValueError(f'not a CycleMarker payload ({len(payload)} bytes): {exc}') from exc
+    return {'stamp_ns': sec * 1_000_000_000 + (nanosec & 0xFFFFFFFF), 'event': int(event),
+            'cycle': cycle, 'scheme': scheme, 'repeat': repeat, 'duration_s': duration}

@@ -16,6 +16,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'sim': ('furuta_bench.cmd_sim', 'run a scenario on the fast lockstep runner, record a bag'),
     'sweep': ('furuta_bench.cmd_sweep', 'run many scenarios in parallel, one bag and JSON each'),
     'param': ('furuta_bench.cmd_param', 'get, set, list parameters of a running node (as ros2 param)'),
+    'bag': ('furuta_bench.cmd_bag', 'record a crash-safe bag, play one back, or inspect one'),
+    'score': ('furuta_bench.cmd_score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
 }
 
 

@@ -13,6 +13,8 @@ import json
 import sys
 import time
 
+import yaml
+
 from furuta_controller.references import CYCLES
 from furuta_friction.config import ConfigError
 from furuta_friction.estimators import MODEL_NAMES
@@ -33,7 +35,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='write every N-th sample (default 1: full rate)')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--backend', choices=('auto', 'compiled', 'python'), default='auto')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='change one scenario field by dotted path, value in YAML, e.g. '
+                        'seed=3 or sensor.noise_std=[1e-4,0,1e-4,0] (repeatable)')
+    parser.add_argument('--repeat', type=int, default=0, metavar='R',
+                        help='repeat index written to the cycle markers (default 0)')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
+
+
+def _numbers(value: object) -> object:
+    """YAML 1.1 reads 1e-3 (no dot) as a string; on the command line it means the number."""
+    if isinstance(value, list):
+        return [_numbers(v) for v in value]
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def build_scenario(args: argparse.Namespace) -> Scenario:
@@ -47,6 +66,11 @@ def build_scenario(args: argparse.Namespace) -> Scenario:
     if args.duration is not None:
         changes['duration'] = args.duration
         changes['cycle.duration'] = max(args.duration - scenario.cycle.start, 1e-9)
+    for item in args.set:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise ValueError(f'--set {item!r}: expected KEY=VALUE')
+        changes[key] = _numbers(yaml.safe_load(value))
     return scenario.with_changes(**changes) if changes else scenario
 
 
@@ -70,7 +94,8 @@ def main(args: argparse.Namespace) -> int:
     if args.bag:
         from .bagio import write_tape
         try:
-            write_tape(tape, args.bag, decimate=args.decimate, storage=args.storage)
+            write_tape(tape, args.bag, decimate=args.decimate, storage=args.storage,
+                       repeat=args.repeat)
         except (ValueError, OSError) as exc:
             print(f'furuta sim: --bag {args.bag}: {exc}', file=sys.stderr)
             return 2

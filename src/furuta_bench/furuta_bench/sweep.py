@@ -4,6 +4,7 @@ A sweep file::
 
     base: {cycle: {kind: zero}, estimator: {model: lugre_freidovich}}   # or base_file: PATH
     decimate: 10                 # samples per recorded message (1: full rate)
+    repeats: 3                   # optional: every run 3 times (NAME/r0..r2), seeds base.seed + k
     runs:                        # explicit runs ...
       - {name: nominal}
       - {name: sigma0_x10, scale: {estimator.params.sigma_0: 10}}
@@ -35,10 +36,14 @@ from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_mapp
 
 @dataclasses.dataclass(frozen=True)
 class SweepRun:
-    """One run of a sweep: a name and the dotted changes to the base scenario."""
+    """One run of a sweep: a name, the dotted changes to the base scenario, the repeat index.
+
+    ``repeat`` goes into the bag's cycle markers, so the scorer groups repeats (eq. 3.21).
+    """
 
     name: str
     changes: dict[str, Any]
+    repeat: int = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +65,7 @@ def sweep_from_mapping(doc: Mapping[str, Any], root: pathlib.Path = pathlib.Path
     """Build a sweep from a parsed YAML document; errors name the field."""
     if not isinstance(doc, Mapping):
         raise ScenarioError('sweep', doc, 'must be a mapping')
-    unknown = set(doc) - {'base', 'base_file', 'runs', 'grid', 'decimate'}
+    unknown = set(doc) - {'base', 'base_file', 'runs', 'grid', 'decimate', 'repeats'}
     for key in sorted(unknown):
         raise ScenarioError(f'sweep.{key}', doc[key], 'unknown key')
     if 'base_file' in doc:
@@ -84,6 +89,11 @@ def sweep_from_mapping(doc: Mapping[str, Any], root: pathlib.Path = pathlib.Path
                                  changes))
     if not runs:
         raise ScenarioError('sweep.runs', [], 'no runs: give runs or grid')
+    repeats = doc.get('repeats', 1)
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ScenarioError('sweep.repeats', repeats, 'must be a whole number >= 1')
+    if repeats > 1:
+        runs = repeated(runs, repeats, base.seed)
     names = [r.name for r in runs]
     for name in names:
         if names.count(name) > 1:
@@ -94,6 +104,12 @@ def sweep_from_mapping(doc: Mapping[str, Any], root: pathlib.Path = pathlib.Path
     if not isinstance(decimate, int) or decimate < 1:
         raise ScenarioError('sweep.decimate', decimate, 'must be a whole number >= 1')
     return Sweep(base=base, runs=tuple(runs), decimate=decimate)
+
+
+def repeated(runs: list[SweepRun], repeats: int, seed: int) -> list[SweepRun]:
+    """Each run ``repeats`` times, named ``NAME/rK``, with its own noise seed (seed + K)."""
+    return [SweepRun(f'{r.name}/r{k}', {**r.changes, 'seed': seed + k}, k)
+            for r in runs for k in range(repeats)]
 
 
 def load_sweep(path: str | pathlib.Path) -> Sweep:
@@ -117,9 +133,9 @@ def run_one(base: Scenario, run: SweepRun, out_dir: str, decimate: int) -> dict[
     bag = run_dir / 'bag'
     if bag.exists():
         raise FileExistsError(f'{bag}: exists; use a new output directory')
-    write_tape(tape, bag, decimate=decimate)
+    write_tape(tape, bag, decimate=decimate, repeat=run.repeat)
     result = {'name': run.name, 'changes': {k: v for k, v in run.changes.items()},
-              'model': scenario.estimator.model, 'cycle': scenario.cycle.kind,
+              'model': scenario.estimator.model, 'cycle': scenario.cycle.kind, 'repeat': run.repeat,
               'Q': Q.tolist(), 'Q11': float(Q[0, 0]), 'wall_s': round(wall, 3),
               'bag': str(bag)}
     (run_dir / 'result.json').write_text(json.dumps(result, indent=2))

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from furuta_controller.observer import HighGainObserver
 from furuta_friction.estimators import MODEL_NAMES, make_estimator
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant
 
+from . import bagread
 from .lockstep import simulate
 from .scenario import Scenario
 
@@ -25,6 +28,9 @@ def main() -> None:
     simulate(scenario=Scenario(duration=0.001).with_changes(**{'cycle.duration': 0.001}))
     FurutaPlant(FurutaParams(), FrictionParams(), x0=(0, 0, 0.1, 0)).advance(0.0, 1e-3)
     HighGainObserver(FurutaParams(), 1e-3).update(0.0, 0.1, 0.0)
+    empty = np.zeros(16, np.uint8)
+    bagread._scan_records(empty, 0, 16)
+    bagread._message_heads(empty, np.zeros(1, np.int64))
     for model in MODEL_NAMES:
         make_estimator(model, FrictionParams(), 1e-3).step(0.1, control=0.01)
     print(f'[setup] numba kernels compiled in {time.perf_counter() - started:.1f} s')

@@ -27,8 +27,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from furuta_interfaces.msg import FurutaState
 
-#: reliable, depth 10: what the measured rates of the notes were taken with
-CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: reliable; depth 100 (0.1 s at 1 kHz) so that a recorder falling briefly behind loses nothing
+#: (a reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history
+#: is full); the loop's own readers always take the newest sample
+CONTRACT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,16 @@
+# Parameters of the bench node, written by tools/write_param_files.py from its
+# declarations (the defaults are the built-in ones):
+#   ros2 run furuta_bench bench --ros-args --params-file bench.yaml
+bench:
+  ros__parameters:
+    cycles: [zero, step, chirp]  # test cycles of each scheme, in order
+    schemes: [none, coulomb, dahl, lugre_freidovich, lugre_observer_freidovich]  # friction models compared (furuta_friction.MODEL_NAMES)
+    repeats: 3  # repeats of every cycle and scheme (eq. 3.21) [1 .. 1000]
+    duration_s: 20.0  # length of each evaluation window [s] [0.01 .. 3600.0]
+    settle_s: 2.0  # zero reference before each window [s] [0.0 .. 600.0]
+    step_amplitude_rad: 0.7853981633974483  # step height and chirp amplitude [rad] [0.0 .. 3.2]
+    step_period_s: 10.0  # step period [s] [0.01 .. 3600.0]
+    chirp_c1: 0.0075  # chirp coefficient c1 of eq. 3.18 [1/s²] [0.0 .. 100.0]
+    friction_node: /friction_estimator  # node whose `model` parameter is switched
+    record_bag: ''  # bag directory to record the run into ("" = do not record)
+    shutdown_when_done: true  # exit after the last window

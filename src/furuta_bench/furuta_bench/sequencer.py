@@ -1,0 +1,124 @@
+"""The bench's test-cycle sequence (sections 3.2.1-3.2.2, 6.2) as a pure state machine.
+
+A plan is a list of runs (cycle, scheme, repeat). Fed with the stamps of the measured states (the
+bench's clock, so it works the same in real time and in lockstep), the sequencer says per state:
+which reference to publish, which cycle markers to emit and when to switch the friction model.
+Per run: switch the model if it differs from the last run's (wait for the parameter service's
+answer), hold a zero reference for ``settle_s`` so the switch and the previous cycle's tail die
+out, emit START, play the cycle's reference for ``duration_s``, emit END at the first state at or
+after the window's end (the window is [START, END), as the scorer reads it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+
+from furuta_controller.references import CYCLES, Reference
+from furuta_friction.estimators import MODEL_NAMES
+
+START, END = 0, 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One evaluation window of the plan."""
+
+    cycle: str
+    scheme: str
+    repeat: int
+
+
+def bench_plan(cycles: list[str], schemes: list[str], repeats: int) -> list[Run]:
+    """Repeat-major plan: every scheme's cycles once, then again; refuses bad names by field."""
+    for c in cycles:
+        if c not in CYCLES:
+            raise ValueError(f'cycles: {c!r} is not one of {", ".join(CYCLES)}')
+    for s in schemes:
+        if s not in MODEL_NAMES:
+            raise ValueError(f'schemes: {s!r} is not one of {", ".join(MODEL_NAMES)}')
+    if not cycles or not schemes:
+        raise ValueError(f'cycles = {cycles!r}, schemes = {schemes!r}: both must be non-empty')
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f'repeats = {repeats!r}: must be a whole number >= 1')
+    return [Run(c, s, r) for r, s, c in itertools.product(range(repeats), schemes, cycles)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Action:
+    """What to do at one state: publish ``reference``; emit ``markers``; request ``switch_to``."""
+
+    reference: np.ndarray
+    markers: tuple[tuple[int, Run], ...] = ()
+    switch_to: str | None = None
+    done: bool = False
+
+
+class BenchSequencer:
+    """Step through a plan on state stamps [ns]."""
+
+    def __init__(self, plan: list[Run], *, duration_s: float, settle_s: float,
+                 references: dict[str, Reference] | None = None) -> None:
+        if not duration_s > 0 or not settle_s >= 0:
+            raise ValueError(f'duration_s = {duration_s!r}, settle_s = {settle_s!r}: need > 0 and >= 0')
+        self.plan = list(plan)
+        self.duration_ns = int(round(duration_s * 1e9))
+        self.settle_ns = int(round(settle_s * 1e9))
+        self.references = {c: Reference(kind=c) for c in CYCLES}
+        self.references.update(references or {})
+        self.index = 0
+        self.active_scheme: str | None = None
+        self.phase = 'switch'
+        self.phase_since = 0
+        self.skipped: list[tuple[Run, str]] = []
+        self._zero = np.zeros(4)
+
+    @property
+    def current(self) -> Run | None:
+        """The run in progress, None when done."""
+        return self.plan[self.index] if self.index < len(self.plan) else None
+
+    def switch_result(self, ok: bool, reason: str, t_ns: int) -> None:
+        """The parameter service answered; a refused scheme's runs are skipped with the reason."""
+        if self.phase != 'switching':
+            return
+        if ok:
+            self.active_scheme = self.current.scheme
+            self.phase, self.phase_since = 'settle', t_ns
+            return
+        refused = self.current.scheme
+        while self.current is not None and self.current.scheme == refused:
+            self.skipped.append((self.current, reason))
+            self.index += 1
+        self.phase = 'switch'
+
+    def step(self, t_ns: int) -> Action:
+        """Action for the state stamped t_ns."""
+        run = self.current
+        if run is None:
+            return Action(self._zero, done=True)
+        if self.phase == 'switch':
+            if run.scheme == self.active_scheme:
+                self.phase, self.phase_since = 'settle', t_ns
+            else:
+                self.phase = 'switching'
+                return Action(self._zero, switch_to=run.scheme)
+        if self.phase == 'switching':
+            return Action(self._zero)
+        if self.phase == 'settle':
+            if t_ns - self.phase_since < self.settle_ns:
+                return Action(self._zero)
+            self.phase, self.phase_since = 'run', t_ns
+            return Action(self._reference(run, 0), markers=((START, run),))
+        elapsed = t_ns - self.phase_since
+        if elapsed < self.duration_ns:
+            return Action(self._reference(run, elapsed))
+        self.index += 1
+        self.phase, self.phase_since = 'switch', t_ns
+        follow = self.step(t_ns)
+        return dataclasses.replace(follow, markers=((END, run),) + follow.markers)
+
+    def _reference(self, run: Run, elapsed_ns: int) -> np.ndarray:
+        return self.references[run.cycle].state(elapsed_ns * 1e-9)

@@ -1,0 +1,181 @@
+"""Offline scoring (eq. 3.20-3.21) and the bench's cycle sequence, on real bags in tmp_path."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+
+from furuta_bench import bagio, score
+from furuta_bench.bagwriter import SegmentedBagWriter
+from furuta_bench.lockstep import simulate
+from furuta_bench.scenario import Scenario
+from furuta_bench.sequencer import END, START, BenchSequencer, Run, bench_plan
+from furuta_controller.metrics import repeat_statistics
+
+FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
+NOISY = {'sensor.noise_std': (2e-4, 2e-3, 2e-4, 2e-3)}
+
+
+def sim_bag(tmp_path: pathlib.Path, name: str, model: str, cycle: str, seed: int,
+            duration: float = 1.0) -> tuple[pathlib.Path, np.ndarray]:
+    """A `furuta sim`-style bag of one run, and the runner's own Q."""
+    s = Scenario(duration=duration, seed=seed).with_changes(**{
+        'estimator.model': model, 'cycle.kind': cycle, 'cycle.duration': duration, **NOISY})
+    tape = simulate(scenario=s)
+    return bagio.write_tape(tape, tmp_path / name, repeat=seed), tape.error_matrix()
+
+
+@pytest.mark.parametrize('cycle', ['zero', 'step', 'chirp'])
+def test_q_from_the_bag_equals_the_runners_q(tmp_path: pathlib.Path, cycle: str) -> None:
+    """Full-rate bag: the scorer's window and reference alignment reproduce Tape.error_matrix."""
+    bag, q = sim_bag(tmp_path, 'b', 'lugre_freidovich', cycle, 0)
+    problems: list[str] = []
+    (w,) = score.score_bag(bag, problems=problems)
+    assert problems == []
+    assert (w.cycle, w.scheme, w.repeat, w.samples) == (cycle, 'lugre_freidovich', 0, 10000)
+    np.testing.assert_allclose(w.Q, q, rtol=1e-12, atol=1e-300)
+
+
+def test_repeats_give_eq_3_21_statistics_and_the_t_test_separates_schemes(
+        tmp_path: pathlib.Path) -> None:
+    """Mean and sample std over repeats per scheme; compensation vs none is significant."""
+    windows = []
+    for model in ('none', 'lugre_freidovich'):
+        for seed in range(3):
+            bag, _ = sim_bag(tmp_path, f'{model}-{seed}', model, 'step', seed, duration=2.0)
+            windows += score.score_bag(bag)
+    groups = {g.scheme: g for g in score.group_scores(windows)}
+    for model, g in groups.items():
+        qs = [w.Q for w in windows if w.scheme == model]
+        mean, std = repeat_statistics(qs)
+        np.testing.assert_allclose(g.Q_mean, mean)
+        np.testing.assert_allclose(g.Q_std, std)
+        assert g.n == 3 and g.Q_std[0, 0] > 0  # the noise seeds really differ
+    (c,) = score.comparisons(list(groups.values()))
+    assert c.ratio > 1.0 and c.p_value < 0.01  # none is worse than LuGre, and clearly so
+    table = score.format_table(list(groups.values()), [c])
+    assert 'lugre_freidovich' in table and 'vs none' in table
+
+
+def test_window_pairing_reports_what_does_not_pair() -> None:
+    """END without START, START without END, a repeated START: each one line, the rest paired."""
+    def m(t: float, event: int, repeat: int = 0) -> dict:
+        return {'stamp_ns': int(t * 1e9), 'event': event, 'cycle': 'step', 'scheme': 'none',
+                'repeat': repeat}
+    problems: list[str] = []
+    windows = score.pair_windows([m(0.5, END), m(1, START), m(2, END), m(3, START, 1),
+                                  m(4, START, 1), m(5, END, 1), m(6, START, 2)], problems, 'bag')
+    assert [(w['start_ns'], w['end_ns'], w['repeat']) for w in windows] == [
+        (10 ** 9, 2 * 10 ** 9, 0), (4 * 10 ** 9, 5 * 10 ** 9, 1)]
+    assert len(problems) == 3
+    assert 'END of step/none repeat 0 at 0.500 s without a START' in problems[0]
+    assert 'earlier START is dropped' in problems[1]
+    assert 'repeat 2 opened at 6.000 s has no END' in problems[2]
+
+
+def test_score_cli_scores_what_it_can_and_names_the_rest(tmp_path: pathlib.Path) -> None:
+    """Not a bag, a bag without states, an empty window: one line each; good bags still scored."""
+    good, q = sim_bag(tmp_path, 'good', 'dahl', 'zero', 0, duration=0.5)
+    (tmp_path / 'notabag').mkdir()
+    (tmp_path / 'notabag' / 'readme.txt').write_text('hi')
+    # a bag with markers but no states, and one whose window holds no states
+    with SegmentedBagWriter(tmp_path / 'nostates') as w:
+        w.add_topic('/furuta/cycle', 'furuta_interfaces/msg/CycleMarker')
+        w.write('/furuta/cycle', 0, bagio.cycle_marker(START, 0, 'zero', 'none', 0, 1.0))
+    tape = simulate(scenario=Scenario(duration=0.1))
+    empty = bagio.write_tape(tape, tmp_path / 'emptywin')
+    with SegmentedBagWriter(tmp_path / 'late') as w:
+        w.add_topic('/furuta/cycle', 'furuta_interfaces/msg/CycleMarker')
+        w.add_topic('/furuta/measured_state', 'furuta_interfaces/msg/FurutaState')
+        w.write('/furuta/measured_state', 0, bagio.cdr.encode_furuta_states(
+            np.array([0]), np.zeros((1, 4)))[0].tobytes())
+        for event, t in ((START, 5 * 10 ** 9), (END, 6 * 10 ** 9)):
+            w.write('/furuta/cycle', t, bagio.cycle_marker(event, t, 'zero', 'none', 0, 1.0))
+    out = subprocess.run([str(FURUTA), 'score', str(good), str(tmp_path / 'notabag'),
+                          str(tmp_path / 'nostates'), str(tmp_path / 'late'), str(tmp_path / 'gone'),
+                          '--json', '--plot', str(tmp_path / 'q.png')],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert any('notabag: not a rosbag2 bag' in s for s in lines)
+    assert any('nostates: no /furuta/measured_state messages' in s for s in lines)
+    assert any('late: window zero/none repeat 0 (5.000-6.000 s): no states in it' in s for s in lines)
+    assert any('late: no /furuta/reference messages: scoring against a zero reference' in s
+               for s in lines)
+    assert any('gone: no such bag directory' in s for s in lines)
+    result = json.loads(out.stdout)
+    (w,) = result['windows']
+    np.testing.assert_allclose(w['Q'], q, rtol=1e-12)
+    assert result['groups'][0]['Q11_std'] is None  # one repeat: std undefined, not 0
+    assert (tmp_path / 'q.png').stat().st_size > 1000
+    assert empty.exists()
+    nothing = subprocess.run([str(FURUTA), 'score', str(tmp_path / 'notabag')], capture_output=True,
+                             text=True, timeout=120)
+    assert nothing.returncode == 2 and 'nothing could be scored' in nothing.stderr
+
+
+def test_plan_is_repeat_major_and_refuses_bad_names() -> None:
+    """All schemes' cycles once per repeat; unknown cycles, schemes, repeats are named."""
+    plan = bench_plan(['zero', 'step'], ['none', 'dahl'], 2)
+    assert plan[:4] == [Run('zero', 'none', 0), Run('step', 'none', 0), Run('zero', 'dahl', 0),
+                        Run('step', 'dahl', 0)]
+    assert len(plan) == 8 and plan[-1] == Run('step', 'dahl', 1)
+    with pytest.raises(ValueError, match="cycles: 'ramp'"):
+        bench_plan(['ramp'], ['none'], 1)
+    with pytest.raises(ValueError, match="schemes: 'magic'"):
+        bench_plan(['zero'], ['magic'], 1)
+    with pytest.raises(ValueError, match='repeats = 0'):
+        bench_plan(['zero'], ['none'], 0)
+
+
+def drive(seq: BenchSequencer, answer: bool | dict[str, bool] = True, period_ns: int = 10 ** 6,
+          limit: int = 100_000) -> list[tuple[int, str, Run | str]]:
+    """Feed 1 kHz stamps; answer switches immediately; log markers and switch requests."""
+    log = []
+    for k in range(limit):
+        t = k * period_ns
+        a = seq.step(t)
+        log += [(t, 'START' if e == START else 'END', r) for e, r in a.markers]
+        if a.switch_to is not None:
+            log.append((t, 'switch', a.switch_to))
+            ok = answer if isinstance(answer, bool) else answer[a.switch_to]
+            seq.switch_result(ok, 'refused by test', t)
+        if a.done:
+            return log
+    raise AssertionError('sequence did not finish')
+
+
+def test_sequencer_marks_windows_settles_and_switches_only_on_scheme_change() -> None:
+    """Windows, settling and switching follow the plan.
+
+    START after settle_s, END after duration_s at the first state at/after it; one switch per
+    scheme change; the reference is the cycle's during a window and zero outside.
+    """
+    plan = bench_plan(['zero', 'step'], ['none', 'dahl'], 1)
+    seq = BenchSequencer(plan, duration_s=0.5, settle_s=0.2)
+    log = drive(seq)
+    kinds = [k for _, k, _ in log]
+    assert kinds == ['switch', 'START', 'END', 'START', 'END', 'switch', 'START', 'END', 'START', 'END']
+    t = [t for t, _, _ in log]
+    assert t[1] == 200 * 10 ** 6 and t[2] - t[1] == 500 * 10 ** 6 and t[3] - t[2] == 200 * 10 ** 6
+    seq2 = BenchSequencer(bench_plan(['step'], ['none'], 1), duration_s=1.0, settle_s=0.0)
+    assert seq2.step(0).switch_to == 'none'
+    seq2.switch_result(True, '', 0)
+    refs = [0.0] + [seq2.step(k * 10 ** 6).reference[0] for k in range(1, 1200)]
+    # switch request at 0 (zero), START at 1 ms: φ_ref = 45° for the step's first half-period
+    assert refs[0] == 0.0 and refs[1] == pytest.approx(math.pi / 4) and refs[1100] == 0.0
+
+
+def test_sequencer_skips_the_runs_of_a_refused_scheme() -> None:
+    """A refused switch skips that scheme's runs with the reason; the others still run."""
+    plan = bench_plan(['zero'], ['none', 'lugre', 'dahl'], 1)
+    seq = BenchSequencer(plan, duration_s=0.1, settle_s=0.0)
+    log = drive(seq, answer={'none': True, 'lugre': False, 'dahl': True})
+    started = [r.scheme for _, k, r in log if k == 'START']
+    assert started == ['none', 'dahl']
+    assert seq.skipped == [(Run('zero', 'lugre', 0), 'refused by test')]

@@ -1,0 +1,145 @@
+"""Bench, recorder and player as processes: cycles on the graph, SIGKILL of the recorder, round trip."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from graph import FURUTA, Graph  # noqa: E402
+from rosbags.highlevel import AnyReader  # noqa: E402
+
+from furuta_bench import bagio, bagread, score  # noqa: E402
+from furuta_bench.lockstep import simulate  # noqa: E402
+from furuta_bench.scenario import Scenario  # noqa: E402
+
+
+def anyreader_messages(path: pathlib.Path) -> dict[str, list[tuple[int, bytes]]]:
+    """(log time, payload) per topic through rosbags' AnyReader (the reference reader)."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with AnyReader([path], default_typestore=bagio.typestore()) as reader:
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, bytes(raw)))
+    return out
+
+
+def start_recorder(graph: Graph, out: pathlib.Path, *topics: str) -> subprocess.Popen:
+    """`furuta bag record` in its own process group, logging to the graph's directory."""
+    log = open(graph.logdir / f'recorder-{out.name}.log', 'w')
+    proc = subprocess.Popen([str(FURUTA), 'bag', 'record', *topics, '-o', str(out)], env=graph.env,
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    graph.procs.append(proc)
+    return proc
+
+
+def test_bench_runs_cycles_on_the_lockstep_graph_switches_models_and_records(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """The bench on the lockstep graph: every window recorded, each with its scheme's estimates.
+
+    bench + plant_sim (lockstep) + controller + friction_estimator: 2 schemes x 2 repeats of the
+    step cycle; the bag it recorded scores like any other bag.
+    """
+    bag = tmp_path / 'bench_bag'
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep')
+        graph.start('furuta_friction', 'friction_estimator')
+        graph.start('furuta_controller', 'controller', 'use_sim_time:=true')
+        bench = graph.start('furuta_bench', 'bench', 'cycles:=[step]',
+                            'schemes:=[none,lugre_freidovich]', 'repeats:=2', 'duration_s:=1.5',
+                            'settle_s:=1.0', f'record_bag:={bag}')
+        assert bench.wait(timeout=240) == 0, graph.logs()
+    lines, complete = __import__('furuta_bench.cmd_bag', fromlist=['describe']).describe(str(bag))
+    assert complete, lines
+    problems: list[str] = []
+    windows = score.score_bag(bag, problems=problems)
+    assert problems == [], problems
+    assert [(w.scheme, w.repeat) for w in windows] == [
+        ('none', 0), ('lugre_freidovich', 0), ('none', 1), ('lugre_freidovich', 1)]
+    assert [w.samples for w in windows] == [1500] * 4  # 1.5 s at the 1 kHz graph rate, none missed
+    b = bagread.read_bag(bag)
+    t_e, torque, models = bagread.friction_estimates(b.topics['/furuta/friction_estimate'])
+    for w in windows:
+        inside = (t_e >= w.start_s * 1e9) & (t_e < w.end_s * 1e9)
+        assert set(models[inside]) == {w.scheme}  # the switch landed before START
+        if w.scheme == 'none':
+            assert np.all(torque[inside] == 0.0)
+        else:
+            assert np.max(np.abs(torque[inside])) > 1e-3
+    # the arm followed the 45° step (standing still would give Q11 = (π/4)² = 0.62) and the
+    # pendulum stayed up
+    assert all(w.Q11 < 0.5 * (np.pi / 4) ** 2 for w in windows), [w.Q11 for w in windows]
+    _, x = bagread.furuta_states(b.topics['/furuta/measured_state'])
+    assert np.max(np.abs(x[:, 2])) < 0.3
+
+
+def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """SIGKILL of the recorder mid-run: all but the last second stays readable.
+
+    Record a played bag, SIGKILL the recorder mid-run: AnyReader reads the bag, its last message
+    is at most 1 s before the kill (segments of 0.5 s), and `furuta bag info` calls it incomplete.
+    """
+    src = bagio.write_tape(simulate(scenario=Scenario(duration=8.0)), tmp_path / 'src', decimate=20)
+    out = tmp_path / 'killed'
+    with Graph(ros_env, tmp_path) as graph:
+        rec = start_recorder(graph, out, '/furuta/measured_state', '/furuta/arm_torque')
+        player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20',
+                                  '--topics', '/furuta/measured_state', '/furuta/arm_torque')
+        time.sleep(1.0)  # the player waits for the recorder, then plays 8 s
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (out / 'metadata.yaml').exists():
+            time.sleep(0.1)
+        # kill well inside the played stretch
+        while time.monotonic() < deadline and len(anyreader_messages(out).get(
+                '/furuta/measured_state', [])) < 1000:
+            time.sleep(0.2)
+        time.sleep(0.35)  # away from the commit just seen: late in a segment, the worse case
+        killed_at_ns = time.time_ns()
+        os.killpg(rec.pid, signal.SIGKILL)
+        rec.wait()
+        player.wait(timeout=60)
+    got = anyreader_messages(out)
+    last = max(t for t, _ in got['/furuta/measured_state'])
+    lost_s = (killed_at_ns - last) * 1e-9
+    print(f'SIGKILL: last readable message {lost_s:.3f} s before the kill')
+    assert 0 <= lost_s <= 1.0, lost_s  # the issue's limit; one 0.5 s segment + commit tick + queue
+    assert len(got['/furuta/measured_state']) >= 1000
+    info = subprocess.run([str(FURUTA), 'bag', 'info', str(out)], capture_output=True, text=True,
+                          env=ros_env, timeout=60)
+    assert info.returncode == 0 and 'INCOMPLETE' in info.stdout and 'did not close' in info.stdout
+
+
+def test_record_play_record_round_trip_keeps_every_message(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """Record, play, record again: every message kept.
+
+    A `furuta sim` bag played and recorded again: every message of every topic, byte for byte and
+    in order; the recorded timing is kept within scheduling jitter.
+    """
+    src = bagio.write_tape(simulate(scenario=Scenario(duration=2.0).with_changes(**{
+        'estimator.model': 'lugre_freidovich', 'cycle.kind': 'chirp'})), tmp_path / 'src', decimate=10)
+    out = tmp_path / 'again'
+    with Graph(ros_env, tmp_path) as graph:
+        rec = start_recorder(graph, out)  # the whole contract
+        player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20')
+        assert player.wait(timeout=120) == 0, player.stdout.read()
+        time.sleep(1.0)
+        os.killpg(rec.pid, signal.SIGINT)
+        assert rec.wait(timeout=30) == 0
+    before, after = anyreader_messages(src), anyreader_messages(out)
+    played = {t: m for t, m in before.items() if t in bagio.CONTRACT}
+    assert set(after) == set(played)
+    for topic, msgs in played.items():
+        assert [p for _, p in after[topic]] == [p for _, p in msgs], topic
+    t_src = np.array([t for t, _ in played['/furuta/measured_state']]) * 1e-9
+    t_out = np.array([t for t, _ in after['/furuta/measured_state']]) * 1e-9
+    gaps = np.diff(t_out) - np.diff(t_src)
+    assert abs((t_out[-1] - t_out[0]) - (t_src[-1] - t_src[0])) < 0.1
+    assert np.median(np.abs(gaps)) < 1e-3
