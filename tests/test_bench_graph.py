@@ -143,3 +143,35 @@ def test_record_play_record_round_trip_keeps_every_message(
     gaps = np.diff(t_out) - np.diff(t_src)
     assert abs((t_out[-1] - t_out[0]) - (t_src[-1] - t_src[0])) < 0.1
     assert np.median(np.abs(gaps)) < 1e-3
+
+
+def test_identified_parameters_load_into_the_friction_estimator(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """`furuta identify --yaml` output is a parameters file the friction_estimator node takes.
+
+    Ramps and constant moments on the simulated arm, identified; the node started with
+    ``--params-file`` reports the identified F_c and F_v through its parameter service.
+    """
+    from furuta_bench.identification import (ArmSetup, chapter4_experiments, estimator_parameters,
+                                             identify_runs, tape_run)
+    runs = [tape_run(m, t) for m, t in chapter4_experiments(ArmSetup(), repeats=1)
+            if m['kind'] in ('ramp', 'constant')]
+    result = identify_runs(runs)
+    params = tmp_path / 'friction.yaml'
+    params.write_text(estimator_parameters(result))
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start_tool('furuta_friction', 'friction_estimator', '--ros-args', '--params-file',
+                         str(params))
+        deadline = time.monotonic() + 60
+        got = None
+        while time.monotonic() < deadline:
+            got = graph.param('get', '/friction_estimator', 'F_c_pos')
+            if got.returncode == 0:
+                break
+            time.sleep(0.5)
+        assert got is not None and got.returncode == 0, got.stderr if got else 'no answer'
+        model = graph.param('get', '/friction_estimator', 'model')
+        fv = graph.param('get', '/friction_estimator', 'F_v_neg')
+    assert float(got.stdout) == pytest.approx(result['parameters']['F_c_pos'], rel=1e-12)
+    assert float(fv.stdout) == pytest.approx(result['parameters']['F_v_neg'], rel=1e-12)
+    assert model.stdout.strip() == 'lugre_freidovich'

@@ -18,6 +18,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'param': ('furuta_bench.cmd_param', 'get, set, list parameters of a running node (as ros2 param)'),
     'bag': ('furuta_bench.cmd_bag', 'record a crash-safe bag, play one back, or inspect one'),
     'score': ('furuta_bench.cmd_score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
+    'identify': ('furuta_bench.cmd_identify', 'friction parameters from recorded runs (chapter 4)'),
 }
 
 

@@ -20,7 +20,7 @@ from furuta_interfaces.msg import FrictionEstimate, FurutaState
 
 from .estimators import MODEL_NAMES, FrictionEstimator, make_estimator
 from .params import FrictionParams
-from .ros_support import CONTRACT_QOS, ParameterSnapshot, ParamSpec, spin
+from .ros_support import CONTRACT_QOS, PUBLISHER_QOS, ParameterSnapshot, ParamSpec, spin
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +77,7 @@ class FrictionEstimatorNode(Node):
         self._reference = (0.0, 0.0)
         self._last_torque = 0.0
         self._pub = self.create_publisher(FrictionEstimate, '/furuta/friction_estimate',
-                                          CONTRACT_QOS)
+                                          PUBLISHER_QOS)
         self._state_subscription = None
         self._subscribe(self._active.velocity_source)
         self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,

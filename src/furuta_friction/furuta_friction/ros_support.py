@@ -27,10 +27,12 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from furuta_interfaces.msg import FurutaState
 
-#: reliable; depth 100 (0.1 s at 1 kHz) so that a recorder falling briefly behind loses nothing
-#: (a reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history
-#: is full); the loop's own readers always take the newest sample
-CONTRACT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: readers: reliable, depth 10: what the measured rates of the notes were taken with
+CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: writers: depth 100 (0.1 s at 1 kHz), so a recorder falling briefly behind loses nothing (a
+#: reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is
+#: full); the loop's readers keep their own short queues
+PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,7 +171,7 @@ class StatePublisher:
     """Publishes FurutaState from vectors, reusing one message (construction is the cost)."""
 
     def __init__(self, node: Node, topic: str) -> None:
-        self._pub = node.create_publisher(FurutaState, topic, CONTRACT_QOS)
+        self._pub = node.create_publisher(FurutaState, topic, PUBLISHER_QOS)
         self._msg = FurutaState()
 
     def publish(self, ns: int, x: Sequence[float]) -> None:
@@ -181,7 +183,7 @@ class TorquePublisher:
     """Publishes WrenchStamped torques (wrench.torque.z), reusing one message."""
 
     def __init__(self, node: Node, topic: str) -> None:
-        self._pub = node.create_publisher(WrenchStamped, topic, CONTRACT_QOS)
+        self._pub = node.create_publisher(WrenchStamped, topic, PUBLISHER_QOS)
         self._msg = WrenchStamped()
 
     def publish(self, ns: int, torque: float) -> None:
