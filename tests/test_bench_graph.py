@@ -152,8 +152,13 @@ def test_identified_parameters_load_into_the_friction_estimator(
     Ramps and constant moments on the simulated arm, identified; the node started with
     ``--params-file`` reports the identified F_c and F_v through its parameter service.
     """
-    from furuta_bench.identification import (ArmSetup, chapter4_experiments, estimator_parameters,
-                                             identify_runs, tape_run)
+    from furuta_bench.identification import (
+        ArmSetup,
+        chapter4_experiments,
+        estimator_parameters,
+        identify_runs,
+        tape_run,
+    )
     runs = [tape_run(m, t) for m, t in chapter4_experiments(ArmSetup(), repeats=1)
             if m['kind'] in ('ramp', 'constant')]
     result = identify_runs(runs)

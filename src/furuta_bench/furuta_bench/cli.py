@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'bag': ('furuta_bench.cmd_bag', 'record a crash-safe bag, play one back, or inspect one'),
     'score': ('furuta_bench.cmd_score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
     'identify': ('furuta_bench.cmd_identify', 'friction parameters from recorded runs (chapter 4)'),
+    'residual': ('furuta_bench.cmd_residual', 'find the effect the model lacks, add it, error before/after'),
 }
 
 

@@ -418,3 +418,26 @@ def plot_identification(runs: list[Run], result: dict, out_dir: str | pathlib.Pa
         plt.close(fig)
         written.append(str(out / f'steady_state_map_{side}.png'))
     return written
+
+
+def excitation_run(effects: ArmEffects | None = None, *, friction: FrictionParams | None = None,
+                   duration_s: float = 60.0, seed: int = 0, decimate: int = 10,
+                   J_arm: float = 0.0014) -> Run:
+    """A run for residual analysis: PI velocity control along a multisine reference.
+
+    v_ref = 3 sin(2π 0.02 t) + 0.8 sin(2π 0.13 t) + 0.3 sin(2π 0.71 t) + 0.5 sin(2π 2.3 t)
+    rad/s: both directions, about four revolutions each way (position effects show), and enough
+    fast change in M_M for lags and gains to show. Recorded at 1 kHz (``decimate`` 10 of the
+    10 kHz loop), as a device would.
+    """
+    dt = 1e-4
+    t = np.arange(int(round(duration_s / dt))) * dt
+    v_ref = 3.0 * np.sin(2 * np.pi * 0.02 * t) + 0.8 * np.sin(2 * np.pi * 0.13 * t) \
+        + 0.3 * np.sin(2 * np.pi * 0.71 * t) + 0.5 * np.sin(2 * np.pi * 2.3 * t)
+    tape = simulate_arm(experiment='pi_velocity', command=v_ref, friction=friction or FrictionParams(),
+                        J_arm=J_arm, gains=(0.05, 0.5), effects=effects, noise_std=(0.0, 2e-3),
+                        seed=seed)
+    k = slice(None, None, decimate)
+    return Run('simulated arm (excitation)', tape.t[k], {'phi': tape.phi[k], 'phi_dot': tape.phi_dot[k],
+                                                         'torque': tape.torque[k]},
+               {'kind': 'arm', 'J_arm': J_arm})

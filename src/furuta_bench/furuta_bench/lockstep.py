@@ -171,7 +171,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         # 4. friction estimate
         v_est = x_meas[1] if est_uses_measured else x_ctrl[1]
         friction = fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
-                                     x_ctrl[1] - xref[k, 1], fv_est, T)
+                                     x_ctrl[1] - xref[k, 1], fv_est, T) \
+            * fk.position_scale(x_ctrl[0], fv_est)
         # 5. command
         u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction)
         command = max(-torque_limit, min(torque_limit, u_filtered))
@@ -266,7 +267,7 @@ def _simulate_python(s: Scenario) -> Tape:
         u_ctrl = controller.torque(x_ctrl, xref[k])
         v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
         friction = estimator.step(v_est, control=u_ctrl, position_error=x_ctrl[0] - xref[k, 0],
-                                  velocity_error=x_ctrl[1] - xref[k, 1])
+                                  velocity_error=x_ctrl[1] - xref[k, 1], position=x_ctrl[0])
         u = u_ctrl + friction
         u = command_filter.step(u) if command_filter else u
         command = max(-s.plant.torque_limit, min(s.plant.torque_limit, u))

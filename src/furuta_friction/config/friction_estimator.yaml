@@ -27,3 +27,6 @@ friction_estimator:
     rho_obs1: 10000.0  # rho_obs1 (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     rho_obs2: 100000.0  # rho_obs2 (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     rho2_obs2: 2.0  # rho2_obs2 (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    pos_amplitude: 0.0  # pos_amplitude (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    pos_harmonic: 1.0  # pos_harmonic (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    pos_phase: 0.0  # pos_phase (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]

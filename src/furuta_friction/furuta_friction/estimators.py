@@ -65,11 +65,15 @@ class FrictionEstimator:
             self._state[kernels.Z_NM] = float(z0)
 
     def step(self, velocity: float, *, control: float = 0.0, position_error: float = 0.0,
-             velocity_error: float = 0.0) -> float:
-        """Return F_F at this sample [Nm] and advance the state one period."""
+             velocity_error: float = 0.0, position: float = 0.0) -> float:
+        """Return F_F at this sample [Nm] and advance the state one period.
+
+        ``position`` (φ [rad]) matters only with position-dependent friction (``pos_amplitude``).
+        """
         return kernels.estimator_step(self.code, self._state, float(velocity), float(control),
                                       float(position_error), float(velocity_error), self._pv,
-                                      self.sample_time)
+                                      self.sample_time) * kernels.position_scale(float(position),
+                                                                                 self._pv)
 
 
 class NoFriction(FrictionEstimator):

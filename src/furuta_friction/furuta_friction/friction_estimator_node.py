@@ -114,7 +114,8 @@ class FrictionEstimatorNode(Node):
         control = self._last_torque - self._last_output
         torque = self._estimator.step(msg.phi_dot, control=control,
                                       position_error=msg.phi - self._reference[0],
-                                      velocity_error=msg.phi_dot - self._reference[1])
+                                      velocity_error=msg.phi_dot - self._reference[1],
+                                      position=msg.phi)
         self._last_output = torque
         # a fresh message each time: reusing one with the incoming header assigned into it broke
         # delivery after a model switch (seen in the lockstep graph test)

@@ -18,8 +18,8 @@ from ._jit import njit
 # parameter vector layout: the field order of FrictionParams
 (F_C_POS, F_C_NEG, F_S_POS, F_S_NEG, V_S, SIGMA_0, SIGMA_1, V_D, DELTA_D, F_V_POS, F_V_NEG,
  DAHL_F_C, DAHL_SIGMA_0, DAHL_EXPONENT, DAHL_F_V, THRES_COUL_VEL, THRES_COUL_CONT,
- COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2) = range(21)
-N_PARAMS = 21
+ COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2, POS_AMPLITUDE, POS_HARMONIC, POS_PHASE) = range(24)
+N_PARAMS = 24
 
 # model codes: the index in furuta_friction.estimators.MODEL_NAMES
 (NONE, COULOMB, COULOMB_STICTION, COULOMB_STRIBECK, COULOMB_VISCOUS, COULOMB_REGULARIZED, DAHL,
@@ -174,6 +174,14 @@ def observer_injection(code: int, v: float, position_error: float, velocity_erro
         scale = -(pv[SIGMA_0] / pv[RHO_OBS2]) * (1.0 + pv[SIGMA_1] * abs(v) / stribeck_level(v, pv))
         return scale * (position_error + pv[RHO2_OBS2] * velocity_error)
     return 0.0
+
+
+@njit
+def position_scale(phi: float, pv: np.ndarray) -> float:
+    """1 + a cos(n φ + ψ): the estimate's scale for position-dependent friction (4.2.1) [-]."""
+    if pv[POS_AMPLITUDE] == 0.0:
+        return 1.0
+    return 1.0 + pv[POS_AMPLITUDE] * math.cos(pv[POS_HARMONIC] * phi + pv[POS_PHASE])
 
 
 @njit

@@ -61,6 +61,10 @@ class FrictionParams:
         Not given in the thesis; 1e-3 rad/s is ten encoder-resolution steps per 0.1 ms sample.
     rho_obs1 : float
         Design constant ρ of friction observer 1, eq. 5.2 [-].
+    pos_amplitude, pos_harmonic, pos_phase : float
+        Position-dependent friction (section 4.2.1: friction varies with φ): every model's
+        estimate is scaled by 1 + a cos(n φ + ψ) [-, 1/rev, rad]; a = 0 (default) is off. The
+        simulated plant's ``effects.position_friction_amplitude`` et al. are the same law.
     rho_obs2, rho2_obs2 : float
         Design constants ρ [-] and ρ2 [s] of friction observer 2, eq. 5.3.
     """
@@ -86,6 +90,9 @@ class FrictionParams:
     rho_obs1: float = 1e4
     rho_obs2: float = 1e5
     rho2_obs2: float = 2.0
+    pos_amplitude: float = 0.0
+    pos_harmonic: float = 1.0
+    pos_phase: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse any value the models cannot use, naming the field."""
@@ -100,6 +107,10 @@ class FrictionParams:
         for name in non_negative:
             if getattr(self, name) < 0.0:
                 raise FrictionParameterError(name, getattr(self, name), 'must be >= 0')
+        if not 0.0 <= self.pos_amplitude < 1.0:
+            raise FrictionParameterError('pos_amplitude', self.pos_amplitude, 'must be in [0, 1)')
+        if self.pos_harmonic < 0.0:
+            raise FrictionParameterError('pos_harmonic', self.pos_harmonic, 'must be >= 0')
         for side in ('pos', 'neg'):
             f_s, f_c = getattr(self, f'F_s_{side}'), getattr(self, f'F_c_{side}')
             if f_s < f_c:

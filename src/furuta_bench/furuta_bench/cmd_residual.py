@@ -1,0 +1,247 @@
+r"""Find what the model lacks: `furuta residual DATA... [--model PARAMS.yaml] [--json] [--report DIR]`.
+
+Fits the current model to the data (the plant's inverse model of the run's kind, with the
+identified friction of ``--model`` held fixed, or refitted without one), computes the residual,
+tests the effect library (`furuta_bench/residual.py`, a registry) against it on data not used to
+fit, adds the best effect while it pays, and reports the effects added with their parameters
+and uncertainty, and the held-out error before and after, in the units of the data. With several
+runs the last is held out (or give --validate); a single run is split into alternating time
+blocks. ``--model-out`` writes the extended model: the friction estimator's parameters (where an
+effect maps onto them) and the arm simulator's effects.
+
+    furuta residual ../shared/data/qube3_cable_return/cable_return_excerpt_raw.csv --kind free \
+        --columns t=Time phi=theta --set J_arm=1.38e-4 --report out/cable
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+import yaml
+
+from .dataio import DataError, load_run, parse_mapping
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``furuta residual``."""
+    from .residual import KINDS, REGISTRY
+    parser.add_argument('data', nargs='+', metavar='DATA', help='bags, .csv or .mat files')
+    parser.add_argument('--kind', choices=KINDS, help='kind of model (bags of arm runs say it)')
+    parser.add_argument('--model', metavar='PARAMS.yaml',
+                        help='identified friction (a friction_estimator parameters file, e.g. from '
+                        '`furuta identify --yaml`), held fixed; without it the friction is refitted')
+    parser.add_argument('--columns', nargs='+', metavar='NAME=COL')
+    parser.add_argument('--units', nargs='+', metavar='NAME=UNIT')
+    parser.add_argument('--set', nargs='+', metavar='KEY=VALUE', dest='meta',
+                        help='facts about the runs, e.g. J_arm=1.38e-4 R_m=8.4')
+    parser.add_argument('--validate', nargs='+', metavar='DATA', help='held-out runs')
+    parser.add_argument('--effects', nargs='+', choices=sorted(REGISTRY), metavar='EFFECT',
+                        help=f'test only these ({", ".join(sorted(REGISTRY))})')
+    parser.add_argument('--min-gain', type=float, default=0.05,
+                        help='least held-out error reduction for an effect to be added (0.05)')
+    parser.add_argument('--smooth', type=float, default=0.02, metavar='S',
+                        help='Savitzky-Golay window for the derivatives [s] (0.02)')
+    parser.add_argument('--skip', type=float, default=0.0, metavar='S', help='leave out the first S s')
+    parser.add_argument('--fit-fraction', type=float, default=0.6,
+                        help='free arm: fit the simulation on this first part of the motion (0.6)')
+    parser.add_argument('--json', action='store_true')
+    parser.add_argument('--report', metavar='DIR', help='residual plots and report.json')
+    parser.add_argument('--model-out', metavar='OUT.yaml', help='write the extended model')
+
+
+def load_model(path: str) -> dict:
+    """FrictionParams (and J_arm when given) from a parameters YAML."""
+    from furuta_friction.params import FrictionParams
+    doc = yaml.safe_load(pathlib.Path(path).read_text()) or {}
+    if 'friction_estimator' in doc:
+        doc = doc['friction_estimator'].get('ros__parameters', {})
+    doc = dict(doc)
+    doc.pop('model', None)
+    J = doc.pop('J_arm', None)
+    known = set(FrictionParams.field_names())
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise DataError(f'{path}: not friction parameters: {", ".join(unknown)}')
+    out = {'friction': FrictionParams(**doc)}
+    if J is not None:
+        out['J_arm'] = float(J)
+    return out
+
+
+def extended_model(report: dict, model: dict | None) -> dict:
+    """The effects found, as friction-estimator parameters and arm-simulator effects."""
+    from furuta_friction.params import FrictionParams
+    friction = (model or {}).get('friction') or FrictionParams()
+    estimator: dict = {}
+    arm_effects: dict = {}
+    not_mapped = []
+    for e in report['added']:
+        ph = e['physical']
+        name = e['effect']
+        if name == 'position_friction':
+            a, psi = ph['friction_harmonic'], ph['friction_phase_rad']
+            estimator.update(pos_amplitude=float(abs(a)), pos_harmonic=float(ph['friction_per_rev']),
+                             pos_phase=float((psi + (math.pi if a < 0 else 0.0)) % (2 * math.pi)))
+            arm_effects.update(friction_harmonic=float(a), friction_per_rev=float(ph['friction_per_rev']),
+                               friction_phase_rad=float(psi))
+        elif name == 'position_spring':
+            arm_effects.update(spring_nm_per_rad=ph['spring_nm_per_rad'],
+                               spring_zero_rad=ph['spring_zero_rad'])
+        elif name == 'constant_offset':
+            arm_effects['offset_nm'] = ph['offset_nm']
+        elif name == 'torque_ripple':
+            arm_effects.update(ripple_nm=ph['ripple_nm'], ripple_per_rev=ph['ripple_per_rev'],
+                               ripple_phase_rad=ph['ripple_phase_rad'])
+        elif name == 'motor_gain_error':
+            arm_effects['gain_error'] = ph['gain_error']
+        elif name == 'input_lag':
+            arm_effects['lag_s'] = ph['lag_s']
+        elif name == 'friction_drift':
+            arm_effects['drift_per_s'] = ph['drift_per_s']
+        else:
+            not_mapped.append(name)
+    params = friction.replace(**estimator) if estimator else friction
+    return {'friction_estimator': {'ros__parameters': {'model': 'lugre_freidovich', **params.as_dict()}},
+            'arm_effects': arm_effects, 'not_representable': not_mapped}
+
+
+def plot_report(report: dict, fit_segs: list, val_segs: list, out_dir: str) -> list[str]:
+    """Residual before and after against time, position, velocity, and as a spectrum."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from scipy import signal as sps
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.concatenate([s.t for s in val_segs])
+    pos = np.concatenate([s.signals['pos'] for s in val_segs])
+    vel = np.concatenate([s.signals['vel'] for s in val_segs])
+    rb, ra = report['residual_before'], report['residual_after']
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    for r, label in ((rb, 'before'), (ra, 'after')):
+        ax[0, 0].plot(t, r, '.', ms=1, label=label)
+        ax[0, 1].plot(pos, r, '.', ms=1, label=label)
+        ax[1, 0].plot(vel, r, '.', ms=1, label=label)
+        dt = float(np.median(np.diff(val_segs[0].t)))
+        f, p = sps.welch(r, fs=1 / dt, nperseg=min(len(r), 4096))
+        ax[1, 1].loglog(f[1:], p[1:], label=label)
+    for a, xl in zip(ax.flat, ('t [s]', 'position', 'velocity', 'f [Hz]'), strict=True):
+        a.set_xlabel(xl)
+        a.set_ylabel(f'residual [{report["unit"]}]' if xl != 'f [Hz]' else 'PSD')
+        a.legend(markerscale=8)
+    fig.suptitle(f'held-out residual: {report["verdict"]}')
+    fig.tight_layout()
+    fig.savefig(out / 'residual.png', dpi=100)
+    plt.close(fig)
+    clean = {k: v for k, v in report.items() if not k.startswith('residual_')}
+    (out / 'report.json').write_text(json.dumps(clean, indent=1, default=float))
+    return [str(out / 'residual.png'), str(out / 'report.json')]
+
+
+def free_summary(f: dict) -> dict:
+    """JSON-ready summary of a free-arm simulation search."""
+    strip = ('simulated',)
+    return {'steps': f['steps'], 'fit_until_s': float(f['t'][f['split_index']]),
+            'before': {k: v for k, v in f['before'].items() if k not in strip},
+            'after': {k: v for k, v in f['after'].items() if k not in strip}}
+
+
+def format_free(f: dict) -> str:
+    """Text summary of the simulation-error search of a free arm."""
+    b, a = f['before'], f['after']
+    lines = [f'simulation error (free arm, fitted up to t = {f["t"][f["split_index"]]:.3f} s, '
+             'held out after):']
+    lines += [f'  round: {s["reason"]}' for s in f['steps']]
+    params = ', '.join(f'{k} = {v["value"]:.4g} ± {v["std"]:.2g}' for k, v in a['parameters'].items())
+    lines.append(f'  model: rigid body + friction + {" + ".join(a["terms"]) or "nothing"}: {params}')
+    lines.append(f'  held-out RMS of φ: {b["heldout_rms_rad"]:.4g} -> {a["heldout_rms_rad"]:.4g} rad; '
+                 f'resting angle {b["final_angle_rad"]:.4f} -> {a["final_angle_rad"]:.4f} rad '
+                 f'(measured {a["measured_final_angle_rad"]:.4f})')
+    return '\n'.join(lines)
+
+
+def format_report(report: dict) -> str:
+    """Text summary."""
+    unit = report['unit']
+    lines = [f'kind {report["kind"]}: fitted on {report["fit_samples"]} samples, held out '
+             f'{report["validation_samples"]}']
+    for step in report['steps']:
+        lines.append(f'  round: {step["reason"]}')
+        for c in step['candidates'][:5]:
+            if 'reduction' in c:
+                p = '' if c['param'] is None else f' (at {c["param"]:.4g})'
+                lines.append(f'      {c["effect"]:<24}{p:<16} held-out error −{100 * c["reduction"]:5.1f} %'
+                             f'  BIC gain {c["heldout_bic_gain"]:9.1f}')
+            else:
+                lines.append(f'      {c["effect"]:<24} {c["note"]}')
+    for e in report['added']:
+        phys = ', '.join(f'{k} = {v:.4g}' for k, v in e['physical'].items())
+        coefs = ', '.join(f'{k.split(".")[-1]} = {v:.3g} ± {e["std"][k]:.2g}'
+                          for k, v in e['coefficients'].items())
+        lines.append(f'  added {e["effect"]}: {phys}  [{coefs}]')
+    lines.append(f'  held-out RMS residual: {report["validation_rms_before"]:.4g} -> '
+                 f'{report["validation_rms_after"]:.4g} {unit} '
+                 f'(−{100 * report["error_reduction"]:.1f} %); relative '
+                 f'{100 * report["validation_relative_before"]:.2f} % -> '
+                 f'{100 * report["validation_relative_after"]:.2f} %')
+    lines.append(f'  verdict: {report["verdict"]}')
+    return '\n'.join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Load, split, search, report."""
+    from . import residual as rs
+    try:
+        meta = {}
+        for k, v in parse_mapping(args.meta, '--set').items():
+            try:
+                meta[k] = float(v)
+            except ValueError:
+                meta[k] = v
+        if args.kind:
+            meta['kind'] = args.kind
+        model = load_model(args.model) if args.model else None
+        if model:
+            meta.update(model)
+        columns, units = parse_mapping(args.columns, '--columns'), parse_mapping(args.units, '--units')
+        runs = [load_run(p, columns=columns, units=units, meta=meta) for p in args.data]
+        held = [load_run(p, columns=columns, units=units, meta=meta) for p in args.validate or []]
+        for r in runs + held:
+            if r.meta.get('kind') == 'arm' and 'friction' not in r.meta and model:
+                r.meta.update(model)
+        segs = [rs.segment_of(r, skip_s=args.skip, smooth_s=args.smooth) for r in runs]
+        if held:
+            fit, val = segs, [rs.segment_of(r, skip_s=args.skip, smooth_s=args.smooth) for r in held]
+        elif len(segs) > 1:
+            fit, val = segs[:-1], segs[-1:]
+        else:
+            fit, val = (list(x) for x in zip(rs.split_blocks(segs[0]), strict=True))
+        report = rs.find_effects(fit, val, min_gain=args.min_gain, only=args.effects)
+        free = [rs.free_response(r, fit_fraction=args.fit_fraction, min_gain=args.min_gain)
+                for r in runs if r.meta.get('kind') == 'free']
+    except (DataError, ValueError, OSError) as exc:
+        print(f'furuta residual: {exc}', file=sys.stderr)
+        return 2
+    if args.json:
+        clean = {k: v for k, v in report.items() if not k.startswith('residual_')}
+        clean['simulation'] = [free_summary(f) for f in free]
+        print(json.dumps(clean, indent=1, default=float))
+    else:
+        print('inverse model (residual of the arm equation from smoothed derivatives):')
+        print(format_report(report))
+        for f in free:
+            print(format_free(f))
+    if args.report:
+        for path in plot_report(report, fit, val, args.report):
+            print(f'furuta residual: wrote {path}', file=sys.stderr)
+    if args.model_out:
+        pathlib.Path(args.model_out).write_text(
+            '# Extended by `furuta residual`: friction estimator parameters and arm effects.\n'
+            + yaml.safe_dump(extended_model(report, model), sort_keys=False))
+        print(f'furuta residual: extended model in {args.model_out}', file=sys.stderr)
+    return 0
