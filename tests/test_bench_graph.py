@@ -116,6 +116,34 @@ def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
     assert info.returncode == 0 and 'INCOMPLETE' in info.stdout and 'did not close' in info.stdout
 
 
+def test_a_friction_estimator_runs_again_on_a_played_bag(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """Replay feeds a node: a friction_estimator run again on a recorded run.
+
+    The recorded measured states, played to a friction_estimator with another model, give one
+    new estimate per state, from that model.
+    """
+    src = bagio.write_tape(simulate(scenario=Scenario(duration=1.0).with_changes(**{
+        'cycle.kind': 'step'})), tmp_path / 'src', decimate=10)
+    out = tmp_path / 'estimates'
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_friction', 'friction_estimator', 'model:=dahl')
+        rec = start_recorder(graph, out, '/furuta/friction_estimate')
+        time.sleep(3.0)  # the estimator up and its publisher discovered by the recorder
+        player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20',
+                                  '--topics', '/furuta/measured_state')
+        assert player.wait(timeout=120) == 0, player.stdout.read()
+        time.sleep(1.5)
+        os.killpg(rec.pid, signal.SIGINT)
+        assert rec.wait(timeout=30) == 0
+    b = bagread.read_bag(out)
+    t_e, torque, models = bagread.friction_estimates(b.topics['/furuta/friction_estimate'])
+    t_s, _ = bagread.furuta_states(bagread.read_bag(src).topics['/furuta/measured_state'])
+    assert set(models) == {'dahl'}
+    np.testing.assert_array_equal(t_e, t_s)  # one estimate per played state, with its stamp
+    assert np.max(np.abs(torque)) > 1e-3
+
+
 def test_record_play_record_round_trip_keeps_every_message(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """Record, play, record again: every message kept.
@@ -180,3 +208,33 @@ def test_identified_parameters_load_into_the_friction_estimator(
     assert float(got.stdout) == pytest.approx(result['parameters']['F_c_pos'], rel=1e-12)
     assert float(fv.stdout) == pytest.approx(result['parameters']['F_v_neg'], rel=1e-12)
     assert model.stdout.strip() == 'lugre_freidovich'
+
+
+def test_identification_experiments_on_the_graph_with_the_pendulum_detached(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """Chapter 4 through the node graph, with the pendulum detached.
+
+    plant_sim (lockstep, arm alone, 1e-4 rad encoder) driven by
+    the bench's P-control and ramp experiments, recorded, and identified from the bags: k_u within
+    1 % and F_s within 5 % of the simulated arm's (graph rate 1 kHz).
+    """
+    from furuta_bench.dataio import load_runs
+    from furuta_bench.identification import identify_runs
+    from furuta_friction.params import FrictionParams
+    bags = {'p_oscillation': tmp_path / 'p', 'ramp': tmp_path / 'ramp'}
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep', 'pendulum:=detached',
+                    'quantization:=0.0001', 'initial_state:=[0.0,0.0,0.0,0.0]')
+        for kind, levels, duration in (('p_oscillation', '[5.0]', '3.0'), ('ramp', '[0.026]', '12.0')):
+            bench = graph.start('furuta_bench', 'bench', f'experiment:={kind}', f'levels:={levels}',
+                                'repeats:=1', f'duration_s:={duration}', 'settle_s:=0.5',
+                                f'record_bag:={bags[kind]}')
+            assert bench.wait(timeout=240) == 0, graph.logs()
+    runs = [r for b in bags.values() for r in load_runs(b)]
+    assert [r.meta['kind'] for r in runs] == ['p_oscillation', 'ramp']
+    assert runs[0].meta['K_p'] == 5.0
+    est = identify_runs(runs, J_arm=0.0014, quantization=1e-4)['estimates']
+    true = FrictionParams()
+    np.testing.assert_allclose(est['k_u']['value'], 10.96, rtol=0.01)
+    np.testing.assert_allclose([est['F_s_pos']['value'], est['F_s_neg']['value']],
+                               [true.F_s_pos, true.F_s_neg], rtol=0.05)

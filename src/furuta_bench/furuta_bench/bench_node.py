@@ -9,7 +9,14 @@ runs the same against plant_sim in real time or in lockstep, and against the dev
 ``record_bag`` set it starts a recorder (``furuta bag record``, its own process, crash-safe) and
 closes it at the end. The plan is fixed at start: its parameters are read-only.
 
-The sequence itself is :class:`furuta_bench.sequencer.BenchSequencer` (pure, tested alone).
+With ``experiment`` set to an identification experiment (ramp, constant, presliding,
+p_oscillation, velocity; chapter 4) the bench drives /furuta/arm_torque itself, one run per
+entry of ``levels`` and repeat, against plant_sim with ``pendulum:=detached`` or the device
+with the pendulum taken off; the markers carry the kind and level, so ``furuta identify BAG``
+reads the runs back.
+
+The sequences are :class:`furuta_bench.sequencer.BenchSequencer` and
+:class:`~furuta_bench.sequencer.ExperimentSequencer` (pure, tested alone).
 """
 
 from __future__ import annotations
@@ -26,11 +33,18 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from furuta_controller.references import Reference
-from furuta_friction.ros_support import CONTRACT_QOS, ParamSpec, StatePublisher, spin, stamp_ns
+from furuta_friction.ros_support import (
+    CONTRACT_QOS,
+    ParamSpec,
+    StatePublisher,
+    TorquePublisher,
+    spin,
+    stamp_ns,
+)
 from furuta_interfaces.msg import CycleMarker, FurutaState
 
 from .bagio import CONTRACT
-from .sequencer import BenchSequencer, bench_plan
+from .sequencer import ID_EXPERIMENTS, BenchSequencer, ExperimentSequencer, bench_plan
 
 #: wall time between the last END and closing the recorder [s]
 DRAIN_S = 1.0
@@ -46,6 +60,12 @@ SPECS = [
     ParamSpec('step_period_s', 10.0, 'step period [s]', 0.01, 3600.0),
     ParamSpec('chirp_c1', 0.0075, 'chirp coefficient c1 of eq. 3.18 [1/s²]', 0.0, 100.0),
     ParamSpec('friction_node', '/friction_estimator', 'node whose `model` parameter is switched'),
+    ParamSpec('experiment', 'cycles', 'cycles: the test cycles through the controller; or an '
+              'identification experiment driving /furuta/arm_torque itself (pendulum detached, '
+              'no controller)', choices=('cycles', *ID_EXPERIMENTS)),
+    ParamSpec('levels', [0.02], 'identification: moment [Nm], ramp amplitude [Nm], K_p [V/rad] or '
+              'velocity reference [rad/s] per run'),
+    ParamSpec('k_u', 10.96, 'identification: voltage constant for P control [V/Nm]', 0.01, 1000.0),
     ParamSpec('record_bag', '', 'bag directory to record the run into ("" = do not record)'),
     ParamSpec('shutdown_when_done', True, 'exit after the last window'),
 ]
@@ -64,9 +84,17 @@ class BenchNode(Node):
         a = values['step_amplitude_rad']
         refs = {'step': Reference('step', amplitude=a, period=values['step_period_s']),
                 'chirp': Reference('chirp', amplitude=a, c1=values['chirp_c1'])}
-        plan = bench_plan(list(values['cycles']), list(values['schemes']), values['repeats'])
-        self.sequencer = BenchSequencer(plan, duration_s=values['duration_s'],
-                                        settle_s=values['settle_s'], references=refs)
+        self.identifying = values['experiment'] != 'cycles'
+        if self.identifying:
+            self.sequencer = ExperimentSequencer(
+                values['experiment'], list(values['levels']), values['repeats'],
+                duration_s=values['duration_s'], settle_s=values['settle_s'], k_u=values['k_u'])
+            plan = self.sequencer.plan
+            self._torque = TorquePublisher(self, '/furuta/arm_torque')
+        else:
+            plan = bench_plan(list(values['cycles']), list(values['schemes']), values['repeats'])
+            self.sequencer = BenchSequencer(plan, duration_s=values['duration_s'],
+                                            settle_s=values['settle_s'], references=refs)
         self.shutdown_when_done = values['shutdown_when_done']
         self._reference = StatePublisher(self, '/furuta/reference')
         self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', CONTRACT_QOS)
@@ -88,12 +116,18 @@ class BenchNode(Node):
             # start when the recorder listens (it alone subscribes to the markers) and the
             # parameter service answers
             recording = self._recorder is None or self._cycle.get_subscription_count() > 0
-            self._ready = recording and self._client.service_is_ready()
+            self._ready = recording and (self.identifying or self._client.service_is_ready())
             if not self._ready:
                 self._reference.publish(t, (0.0, 0.0, 0.0, 0.0))
+                if self.identifying:
+                    self._torque.publish(t, 0.0)  # lockstep plant_sim waits for an answer
                 return
-        action = self.sequencer.step(t)
-        self._reference.publish(t, action.reference)
+        if self.identifying:
+            action = self.sequencer.step(t, msg.phi, msg.phi_dot)
+            self._torque.publish(t, action.torque)
+        else:
+            action = self.sequencer.step(t)
+            self._reference.publish(t, action.reference)
         for event, run in action.markers:
             m = CycleMarker(event=event, cycle=run.cycle, scheme=run.scheme, repeat=run.repeat,
                             duration_s=self.sequencer.duration_ns * 1e-9)
@@ -101,7 +135,7 @@ class BenchNode(Node):
             self._cycle.publish(m)
             self.get_logger().info(f'{"START" if event == 0 else "END"} {run.cycle}/{run.scheme} '
                                    f'repeat {run.repeat} at {t * 1e-9:.3f} s')
-        if action.switch_to is not None:
+        if getattr(action, 'switch_to', None) is not None:
             self._switch(action.switch_to)
         if action.done and not self._finished:
             self._finish()

@@ -22,7 +22,7 @@ import math
 import pathlib
 import sys
 
-from .dataio import DataError, load_run, parse_mapping
+from .dataio import DataError, load_run, load_runs, parse_mapping
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -116,7 +116,7 @@ def main(args: argparse.Namespace) -> int:
             parse_mapping(args.units, '--units'), _meta(args.meta)
         if args.kind:
             meta['kind'] = args.kind
-        runs = [load_run(p, columns=columns, units=units, meta=meta) for p in paths]
+        runs = [r for p in paths for r in load_runs(p, columns=columns, units=units, meta=meta)]
         validation = [load_run(p, columns=columns, units=units, meta=meta) for p in args.validate or []]
         result = identify_runs(runs, J_arm=args.J_arm, quantization=args.quantization,
                                validation=validation)

@@ -157,6 +157,47 @@ def load_bag(path: str | pathlib.Path) -> Run:
     return _finish(str(path), raw, {}, meta)
 
 
+#: marker ``cycle`` names of identification runs -> the meta key their ``scheme`` (level) fills
+ID_LEVEL_KEYS = {'ramp': 'amplitude_nm', 'constant': 'torque_nm', 'presliding': 'top_nm',
+                 'p_oscillation': 'K_p', 'velocity': 'v_ref'}
+
+
+def split_by_markers(path: str | pathlib.Path, run: Run) -> list[Run]:
+    """The identification windows of a bag recorded by the bench, one Run each.
+
+    The bench marks each run with START/END whose ``cycle`` is the experiment kind and whose
+    ``scheme`` is its level; a bag without such markers is returned whole.
+    """
+    from . import cdr
+    from .bagread import read_bag
+    bag = read_bag(path, topics=['/furuta/cycle', '/furuta/measured_state'])
+    if '/furuta/cycle' not in bag.topics:
+        return [run]
+    markers = [cdr.decode_cycle_marker(raw) for raw in bag.topics['/furuta/cycle'].raw()]
+    from .bagread import furuta_states
+    t0 = int(furuta_states(bag.topics['/furuta/measured_state'])[0][0])
+    out, start = [], {}
+    for m in sorted(markers, key=lambda m: m['stamp_ns']):
+        if m['cycle'] not in ID_LEVEL_KEYS:
+            continue
+        key = (m['cycle'], m['scheme'], m['repeat'])
+        if m['event'] == 0:
+            start[key] = m['stamp_ns']
+        elif key in start:
+            piece = run.slice((start.pop(key) - t0) * 1e-9, (m['stamp_ns'] - t0) * 1e-9)
+            piece.meta.update({'kind': m['cycle'], ID_LEVEL_KEYS[m['cycle']]: float(m['scheme']),
+                               'repeat': m['repeat']})
+            piece.source = f'{path}#{m["cycle"]}={m["scheme"]}/r{m["repeat"]}'
+            out.append(piece)
+    return out or [run]
+
+
+def load_runs(path: str | pathlib.Path, **kwargs) -> list[Run]:
+    """Like :func:`load_run`, but a bench bag of identification runs gives one Run per run."""
+    run = load_run(path, **kwargs)
+    return split_by_markers(path, run) if pathlib.Path(path).is_dir() else [run]
+
+
 def load_run(path: str | pathlib.Path, *, columns: dict[str, str] | None = None,
              units: dict[str, str] | None = None, meta: dict | None = None) -> Run:
     """Any of the three by what the path is: a directory (bag), ``.csv`` or ``.mat``."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 
 import numpy as np
 
@@ -122,3 +123,89 @@ class BenchSequencer:
 
     def _reference(self, run: Run, elapsed_ns: int) -> np.ndarray:
         return self.references[run.cycle].state(elapsed_ns * 1e-9)
+
+
+# -- identification experiments on the graph (chapter 4, pendulum detached) ------------------------
+
+#: kind -> what ``level`` is: ramp amplitude [Nm] (one triangle 0 → +A → −A → 0 per window),
+#: constant moment [Nm], presliding ramp top [Nm], P gain K_p [V/rad] (a step of the reference),
+#: velocity reference [rad/s] (PI control)
+ID_EXPERIMENTS = ('ramp', 'constant', 'presliding', 'p_oscillation', 'velocity')
+
+
+@dataclasses.dataclass(frozen=True)
+class IdAction:
+    """What to do at one state: apply ``torque`` [Nm]; emit ``markers``."""
+
+    torque: float
+    markers: tuple[tuple[int, Run], ...] = ()
+    done: bool = False
+
+
+class ExperimentSequencer:
+    """Identification runs one after another on state stamps.
+
+    Per run: zero moment for ``settle_s``, START, the experiment's moment for ``duration_s``,
+    END. Markers carry the kind as ``cycle`` and the level as ``scheme`` (``furuta identify``
+    reads them back).
+    """
+
+    def __init__(self, kind: str, levels: list[float], repeats: int, *, duration_s: float,
+                 settle_s: float, k_u: float = 10.96, pi_gains: tuple[float, float] = (0.05, 0.5),
+                 step_rad: float = 1.0) -> None:
+        if kind not in ID_EXPERIMENTS:
+            raise ValueError(f'experiment = {kind!r}: must be one of {", ".join(ID_EXPERIMENTS)}')
+        if not levels or not all(math.isfinite(x) for x in levels):
+            raise ValueError(f'levels = {levels!r}: need at least one finite value')
+        if not duration_s > 0 or not settle_s >= 0 or not k_u > 0:
+            raise ValueError(f'duration_s = {duration_s!r}, settle_s = {settle_s!r}, '
+                             f'k_u = {k_u!r}: need > 0, >= 0, > 0')
+        self.kind = kind
+        self.plan = [Run(kind, f'{x:g}', r) for r in range(repeats) for x in levels]
+        self.levels = [float(x) for _ in range(repeats) for x in levels]
+        self.duration_ns = int(round(duration_s * 1e9))
+        self.settle_ns = int(round(settle_s * 1e9))
+        self.k_u, self.gains, self.step_rad = k_u, pi_gains, step_rad
+        self.index = 0
+        self.phase, self.since = 'settle', None
+        self._phi0 = 0.0
+        self._integral = 0.0
+        self._last_t: int | None = None
+        self.skipped: list[tuple[Run, str]] = []  # the bench's report; nothing is ever skipped here
+
+    def step(self, t_ns: int, phi: float, phi_dot: float) -> IdAction:
+        """Moment and markers for the state (t_ns, φ, φ̇)."""
+        dt = 0.0 if self._last_t is None else (t_ns - self._last_t) * 1e-9
+        self._last_t = t_ns
+        if self.index >= len(self.plan):
+            return IdAction(0.0, done=True)
+        if self.since is None:
+            self.since = t_ns
+        run, level = self.plan[self.index], self.levels[self.index]
+        if self.phase == 'settle':
+            if t_ns - self.since < self.settle_ns:
+                return IdAction(0.0)
+            self.phase, self.since = 'run', t_ns
+            self._phi0, self._integral = phi, 0.0
+            return IdAction(self._moment(0.0, level, phi, phi_dot, 0.0), markers=((START, run),))
+        elapsed = t_ns - self.since
+        if elapsed < self.duration_ns:
+            return IdAction(self._moment(elapsed * 1e-9, level, phi, phi_dot, dt))
+        self.index += 1
+        self.phase, self.since = 'settle', t_ns
+        return IdAction(0.0, markers=((END, run),), done=self.index >= len(self.plan))
+
+    def _moment(self, tc: float, level: float, phi: float, phi_dot: float, dt: float) -> float:
+        T = self.duration_ns * 1e-9
+        if self.kind == 'constant':
+            return level
+        if self.kind == 'presliding':
+            return level * tc / T
+        if self.kind == 'ramp':
+            x = tc / T
+            return level * (4 * x if x < 0.25 else 2 - 4 * x if x < 0.75 else 4 * x - 4)
+        if self.kind == 'p_oscillation':
+            return level * (self._phi0 + self.step_rad - phi) / self.k_u
+        err = level - phi_dot
+        self._integral += err * dt
+        return self.gains[0] * err + self.gains[1] * self._integral

@@ -179,3 +179,23 @@ def test_sequencer_skips_the_runs_of_a_refused_scheme() -> None:
     started = [r.scheme for _, k, r in log if k == 'START']
     assert started == ['none', 'dahl']
     assert seq.skipped == [(Run('zero', 'lugre', 0), 'refused by test')]
+
+
+def test_experiment_sequencer_gives_the_chapter_4_moments() -> None:
+    """Settle at zero, then the experiment's moment; markers carry kind and level."""
+    from furuta_bench.sequencer import ExperimentSequencer
+    seq = ExperimentSequencer('ramp', [0.02], 1, duration_s=1.0, settle_s=0.1)
+    moments, markers = [], []
+    for k in range(1200):
+        a = seq.step(k * 10 ** 6, 0.0, 0.0)
+        moments.append(a.torque)
+        markers += [(e, r.cycle, r.scheme) for e, r in a.markers]
+    assert markers == [(START, 'ramp', '0.02'), (END, 'ramp', '0.02')]
+    assert moments[50] == 0.0 and moments[100 + 250] == pytest.approx(0.02)
+    assert moments[100 + 750] == pytest.approx(-0.02) and a.done
+    p = ExperimentSequencer('p_oscillation', [5.0], 1, duration_s=1.0, settle_s=0.0, k_u=10.0)
+    first = p.step(0, 0.3, 0.0)
+    assert first.torque == pytest.approx(5.0 * 1.0 / 10.0)  # a 1 rad step from where it stands
+    assert p.step(10 ** 6, 0.8, 0.0).torque == pytest.approx(5.0 * 0.5 / 10.0)
+    with pytest.raises(ValueError, match="experiment = 'wobble'"):
+        ExperimentSequencer('wobble', [1.0], 1, duration_s=1.0, settle_s=0.0)

@@ -213,6 +213,18 @@ def model_code(model: str) -> int:
     return MODEL_NAMES.index(model)
 
 
+def load_kernels(params: FrictionParams | None = None) -> None:
+    """Step every model once on throwaway estimators.
+
+    numba loads a cached kernel from disk on its first call in a process (0.3 s here): a node
+    that has not done it before its first message stalls its loop that long, and drops what
+    queues meanwhile. Nodes call this at start instead.
+    """
+    p = params or FrictionParams()
+    for name in MODEL_NAMES:
+        make_estimator(name, p, 1e-3).step(0.0, position=0.0)
+
+
 def make_estimator(model: str, params: FrictionParams, sample_time: float) -> FrictionEstimator:
     """Build the estimator called ``model`` (one of :data:`MODEL_NAMES`)."""
     model_code(model)

@@ -18,7 +18,7 @@ from rclpy.node import Node
 
 from furuta_interfaces.msg import FrictionEstimate, FurutaState
 
-from .estimators import MODEL_NAMES, FrictionEstimator, make_estimator
+from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
 from .params import FrictionParams
 from .ros_support import CONTRACT_QOS, PUBLISHER_QOS, ParameterSnapshot, ParamSpec, spin
 
@@ -71,6 +71,7 @@ class FrictionEstimatorNode(Node):
         super().__init__('friction_estimator')
         self.settings = ParameterSnapshot(self, parameter_specs(), build_settings)
         self._active = self.settings.current
+        load_kernels(self._active.params)  # before the first message, not during it
         self._estimator = make_estimator(self._active.model, self._active.params,
                                          self._active.sample_time)
         self._last_output = 0.0

@@ -95,22 +95,47 @@ class ArmTape:
 
 
 @njit
+def _arm_friction(y: np.ndarray, pv: np.ndarray, ev: np.ndarray) -> float:
+    """M_F at the state y = (φ, φ̇, z, lagged moment, t), with the position and drift scales."""
+    scale = (1.0 + ev[12] * y[4]) * (1.0 + ev[6] * math.cos(ev[7] * y[0] + ev[8]))
+    return scale * fk.lugre_force(y[2], y[1], pv, 0.0)
+
+
+@njit
+def _arm_advance(y: np.ndarray, m_cmd: float, dt: float, substeps: int, J: float, pv: np.ndarray,
+                 ev: np.ndarray) -> None:
+    """Advance y = (φ, φ̇, z, lagged moment, t) over dt with the moment m_cmd held (in place)."""
+    h = dt / substeps
+    for _ in range(substeps):
+        if ev[10] > 0.0:
+            y[3] += (m_cmd - y[3]) * (1.0 - math.exp(-h / ev[10]))
+        else:
+            y[3] = m_cmd
+        friction = _arm_friction(y, pv, ev)
+        phi, v = y[0], y[1]
+        motor = (1.0 + ev[9]) * y[3] + ev[2] + ev[3] * math.sin(ev[4] * phi + ev[5]) \
+            - ev[0] * (phi - ev[1]) - ev[11] * v
+        # z first with v held (exact), then v and φ (semi-implicit Euler)
+        y[2] = fk.lugre_exact_step(y[2], v, pv, h, 0.0)
+        y[1] = v + h * (motor - friction) / J
+        y[0] = phi + h * y[1]
+        y[4] += h
+
+
+@njit
 def _arm_loop(n: int, T: float, substeps: int, J: float, k_u: float, u_max: float, mode: int,
               command: np.ndarray, gains: np.ndarray, pv: np.ndarray, ev: np.ndarray, q: float,
               velocity_tau: float, x0: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
-    phi, v, z = x0[0], x0[1], x0[2]
-    v_meas = v
-    m_lag = 0.0
+    y = np.array([x0[0], x0[1], x0[2], 0.0, 0.0])
+    v_meas = y[1]
     integ = 0.0
-    h = T / substeps
-    t = 0.0
     tmax = u_max / k_u
     for k in range(n):
-        phi_m = quantize(phi, q) + noise[k, 0]
+        phi_m = quantize(y[0], q) + noise[k, 0]
         if velocity_tau > 0.0:
-            v_meas += (v - v_meas) * (1.0 - math.exp(-T / velocity_tau))
+            v_meas += (y[1] - v_meas) * (1.0 - math.exp(-T / velocity_tau))
         else:
-            v_meas = v
+            v_meas = y[1]
         v_m = v_meas + noise[k, 1]
         if mode == 0:
             m_cmd = command[k]
@@ -121,27 +146,51 @@ def _arm_loop(n: int, T: float, substeps: int, J: float, k_u: float, u_max: floa
             integ += err * T
             m_cmd = gains[0] * err + gains[1] * integ
         m_cmd = max(-tmax, min(tmax, m_cmd))
-        scale = (1.0 + ev[12] * t) * (1.0 + ev[6] * math.cos(ev[7] * phi + ev[8]))
         out[k, 0] = phi_m
         out[k, 1] = v_m
         out[k, 2] = m_cmd
-        out[k, 3] = phi
-        out[k, 4] = v
-        out[k, 5] = scale * fk.lugre_force(z, v, pv, 0.0)
-        for _ in range(substeps):
-            if ev[10] > 0.0:
-                m_lag += (m_cmd - m_lag) * (1.0 - math.exp(-h / ev[10]))
-            else:
-                m_lag = m_cmd
-            scale = (1.0 + ev[12] * t) * (1.0 + ev[6] * math.cos(ev[7] * phi + ev[8]))
-            friction = scale * fk.lugre_force(z, v, pv, 0.0)
-            motor = (1.0 + ev[9]) * m_lag + ev[2] + ev[3] * math.sin(ev[4] * phi + ev[5]) \
-                - ev[0] * (phi - ev[1]) - ev[11] * v
-            # z first with v held (exact), then v and φ (semi-implicit Euler)
-            z = fk.lugre_exact_step(z, v, pv, h, 0.0)
-            v += h * (motor - friction) / J
-            phi += h * v
-            t += h
+        out[k, 3] = y[0]
+        out[k, 4] = y[1]
+        out[k, 5] = _arm_friction(y, pv, ev)
+        _arm_advance(y, m_cmd, T, substeps, J, pv, ev)
+
+
+class ArmPlant:
+    """The arm as a plant to step, for plant_sim with the pendulum detached (same kernel).
+
+    ``state`` is (φ, φ̇, 0, 0): the pendulum angle is reported as upright and still.
+    """
+
+    def __init__(self, friction: FrictionParams, *, J_arm: float = 0.0014,
+                 effects: ArmEffects | None = None, x0: tuple[float, float] = (0.0, 0.0),
+                 substep: float = 1e-5) -> None:
+        if not J_arm > 0:
+            raise ValueError(f'J_arm = {J_arm!r}: must be > 0')
+        self._pv = friction.vector
+        self._ev = (effects or ArmEffects()).vector
+        self.J_arm = float(J_arm)
+        self.substep = float(substep)
+        self._y = np.array([float(x0[0]), float(x0[1]), 0.0, 0.0, 0.0])
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s]."""
+        return float(self._y[4])
+
+    @property
+    def state(self) -> np.ndarray:
+        """(φ, φ̇, θ = 0, θ̇ = 0)."""
+        return np.array([self._y[0], self._y[1], 0.0, 0.0])
+
+    def arm_friction(self) -> float:
+        """M_F now [Nm]."""
+        return float(_arm_friction(self._y, self._pv, self._ev))
+
+    def advance(self, motor_torque: float, dt: float) -> int:
+        """Hold the moment over dt; returns the sub-steps taken."""
+        n = max(1, int(math.ceil(dt / self.substep - 1e-9)))
+        _arm_advance(self._y, float(motor_torque), float(dt), n, self.J_arm, self._pv, self._ev)
+        return n
 
 
 def simulate_arm(*, experiment: str, command: np.ndarray, friction: FrictionParams,

@@ -1,5 +1,7 @@
 """plant_sim node: the simulated pendulum (FurutaPlant, as in the fast runner) on the graph.
 
+With ``pendulum:=detached`` it is the arm alone (ArmPlant, chapter 4's identification setup).
+
 Subscribes /furuta/arm_torque; clamps it to ±u_max/k_u and holds it over the period (a command
 older than ``watchdog_periods`` periods is replaced by zero); publishes /furuta/measured_state and
 /furuta/applied_torque. Clock modes:
@@ -40,6 +42,7 @@ from furuta_friction.ros_support import (
 )
 
 from . import kernels
+from .arm import ArmEffects, ArmPlant
 from .model import FurutaParams
 from .plant import FurutaPlant, PlantEffects
 
@@ -53,6 +56,8 @@ SPECS = [
     ParamSpec('watchdog_periods', 50, 'periods a command is held before the plant zeroes it',
               1, 100000),
     ParamSpec('quantization', 0.0, 'angle resolution of φ and θ [rad], 0 = off', 0.0, 1.0),
+    ParamSpec('pendulum', 'attached', 'attached: the Furuta pendulum; detached: the arm alone '
+              '(identification, section 4.1), θ reported as 0', choices=('attached', 'detached')),
 ]
 
 
@@ -60,12 +65,13 @@ def build_settings(v: dict) -> dict:
     """Validate and load the plant (the snapshot; a change restarts the simulation)."""
     path = v['params_file']
     sections = {k: read_yaml_section(pathlib.Path(path), k) if path else {}
-                for k in ('plant', 'plant_friction', 'effects')}
+                for k in ('plant', 'plant_friction', 'effects', 'arm_effects')}
     if len(v['initial_state']) != 4:
         raise ValueError(f"initial_state = {list(v['initial_state'])!r}: needs 4 entries")
     return {**v, 'plant': FurutaParams.from_mapping(sections['plant']),
             'friction': FrictionParams.from_mapping(sections['plant_friction']),
-            'effects': PlantEffects.from_mapping(sections['effects'])}
+            'effects': PlantEffects.from_mapping(sections['effects']),
+            'arm_effects': ArmEffects(**sections['arm_effects'])}
 
 
 class PlantSimNode(Node):
@@ -76,8 +82,12 @@ class PlantSimNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         s = self.settings.current
         self.period = 1.0 / s['rate_hz']
-        self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
-                                 x0=tuple(s['initial_state']))
+        if s['pendulum'] == 'detached':
+            self.plant = ArmPlant(s['friction'], J_arm=s['plant'].J, effects=s['arm_effects'],
+                                  x0=tuple(s['initial_state'][:2]))
+        else:
+            self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
+                                     x0=tuple(s['initial_state']))
         self.limit = s['plant'].torque_limit
         self.lockstep = s['clock_mode'] == 'lockstep'
         self._command = (0.0, -1)      # (torque, stamp of the state it answers)
