@@ -164,3 +164,35 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert spin_until(monitor, lambda: bool(status) and
                           int(status[-1][2]['frames_ok']) > 1000, 10)
 
+
+
+@pytest.mark.realtime
+def test_closed_loop_through_hw_bridge_and_the_emulated_device(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """The closed loop on the device path: the pendulum stays up for 5 s.
+
+    device_emulator (the plant behind a pty, 500 Hz, released when the commands come) +
+    hw_bridge + observer + friction_estimator (LuGre) + controller, real time. Five processes on
+    a 2-core machine at 500 Hz: it held in 4 of 5 runs here, so it is not in the default run
+    (``python -m pytest -m realtime tests/test_node_graph.py``).
+    """
+    thetas: list[tuple[float, float]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
+        (time.monotonic(), m.theta)), 100)
+    link = tmp_path / 'tty'
+    T = 'sample_time:=0.002'
+    with Graph(ros_env, tmp_path) as graph:
+        emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
+                                    '--theta0', '0.1', '--release-after', '50', '--link', str(link))
+        assert emulator.stdout.readline().startswith('/dev/pts/')
+        graph.start('furuta_controller', 'observer', T)
+        graph.start('furuta_friction', 'friction_estimator', T, 'model:=lugre_freidovich')
+        graph.start('furuta_controller', 'controller', T, 'friction_sync:=latest')
+        graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}')
+        assert spin_until(monitor, lambda: len(thetas) > 100, 60), graph.logs()
+        # released after 50 commands: from then on the controller holds it
+        assert spin_until(monitor, lambda: thetas[-1][0] - thetas[100][0] > 6.0, 30), graph.logs()
+    late = [abs(th) for t, th in thetas if t > thetas[100][0] + 1.0]
+    print(f'hw loop: max |theta| {max(late):.3f}, last second {max(late[-500:]):.3f}')
+    assert late and max(late) < 0.5, (max(late), graph.logs())  # never fell
+    assert max(late[-500:]) < 0.1  # and is held near upright at the end

@@ -144,6 +144,9 @@ def load_bag(path: str | pathlib.Path) -> Run:
     if '/furuta/measured_state' not in bag.topics:
         raise DataError(f'{path}: no /furuta/measured_state in the bag')
     t_ns, x = furuta_states(bag.topics['/furuta/measured_state'])
+    # a lockstep plant re-sends its state while the graph is idle: one sample per stamp
+    t_ns, first = np.unique(t_ns, return_index=True)
+    x = x[first]
     raw = {'t': (t_ns - t_ns[0]) * 1e-9, 'phi': x[:, 0], 'phi_dot': x[:, 1], 'theta': x[:, 2],
            'theta_dot': x[:, 3]}
     for topic in ('/furuta/applied_torque', '/furuta/arm_torque'):

@@ -9,3 +9,4 @@ plant_sim:
     params_file: ''  # YAML with plant:, plant_friction:, effects: sections (empty: Table C.2, no effects)
     watchdog_periods: 50  # periods a command is held before the plant zeroes it [1 .. 100000]
     quantization: 0.0  # angle resolution of φ and θ [rad], 0 = off [0.0 .. 1.0]
+    pendulum: attached  # attached: the Furuta pendulum; detached: the arm alone (identification, section 4.1), θ reported as 0 one of: attached, detached
