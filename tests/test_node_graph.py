@@ -51,7 +51,10 @@ def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
         graph.start('furuta_controller', 'observer')
         graph.start('furuta_friction', 'friction_estimator')
         graph.start('furuta_controller', 'controller', 'use_sim_time:=true')
-        assert spin_until(monitor, lambda: bool(states) and states[-1][0] > 1.5, 120), graph.logs()
+        # the monitor may match the estimator's publisher late on a loaded machine: switch only
+        # once it has heard estimates of the first model
+        assert spin_until(monitor, lambda: bool(states) and states[-1][0] > 1.5 and
+                          len(estimates) > 100, 120), graph.logs()
         switched = graph.param('set', '/friction_estimator', 'model', 'lugre_freidovich')
         assert switched.returncode == 0, switched.stderr
         refused = graph.param('set', '/friction_estimator', 'sigma_0', '-1')
