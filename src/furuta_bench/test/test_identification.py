@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
+from shared_data import DATA
 
 from furuta_bench import dataio
 from furuta_bench.identification import ArmSetup, chapter4_experiments, identify_runs, tape_run, write_arm_bag
@@ -17,7 +18,7 @@ from furuta_friction.params import FrictionParams
 from furuta_plant_sim.arm import ArmEffects, ramp_to, simulate_arm
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
-DATA = pathlib.Path(__file__).resolve().parents[3].parent / 'shared' / 'data'
+
 TRUE = FrictionParams()  # Table C.2, the simulated arm's friction
 
 

@@ -8,6 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
+from shared_data import DATA
 
 from furuta_bench import dataio
 from furuta_bench import residual as rs
@@ -18,7 +19,7 @@ from furuta_friction.params import FrictionParams
 from furuta_plant_sim.arm import ArmEffects
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
-DATA = pathlib.Path(__file__).resolve().parents[3].parent / 'shared' / 'data'
+
 MODEL = FrictionParams()  # the identified friction the tool is handed (Table C.2)
 
 
