@@ -71,9 +71,10 @@ class Segment:
 
     def take(self, mask: np.ndarray) -> Segment:
         """The samples where mask is True."""
+        # names starting with '_' are search scratch (spectral peaks), not per-sample signals
         return Segment(self.source, self.kind, self.t[mask], self.y[mask], self.base[mask],
-                       self.base_names, {k: v[mask] for k, v in self.signals.items()}, self.y_unit,
-                       self.known)
+                       self.base_names, {k: v[mask] for k, v in self.signals.items()
+                                         if not k.startswith('_')}, self.y_unit, self.known)
 
     def __len__(self) -> int:
         return len(self.t)
