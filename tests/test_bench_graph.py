@@ -13,21 +13,12 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from bags import anyreader_payloads  # noqa: E402
 from graph import FURUTA, Graph  # noqa: E402
-from rosbags.highlevel import AnyReader  # noqa: E402
 
 from furuta_bench import bagio, bagread, score  # noqa: E402
 from furuta_bench.lockstep import simulate  # noqa: E402
 from furuta_bench.scenario import Scenario  # noqa: E402
-
-
-def anyreader_messages(path: pathlib.Path) -> dict[str, list[tuple[int, bytes]]]:
-    """(log time, payload) per topic through rosbags' AnyReader (the reference reader)."""
-    out: dict[str, list[tuple[int, bytes]]] = {}
-    with AnyReader([path], default_typestore=bagio.typestore()) as reader:
-        for conn, stamp, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((stamp, bytes(raw)))
-    return out
 
 
 def start_recorder(graph: Graph, out: pathlib.Path, *topics: str) -> subprocess.Popen:
@@ -97,7 +88,7 @@ def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
         while time.monotonic() < deadline and not (out / 'metadata.yaml').exists():
             time.sleep(0.1)
         # kill well inside the played stretch
-        while time.monotonic() < deadline and len(anyreader_messages(out).get(
+        while time.monotonic() < deadline and len(anyreader_payloads(out).get(
                 '/furuta/measured_state', [])) < 1000:
             time.sleep(0.2)
         time.sleep(0.35)  # away from the commit just seen: late in a segment, the worse case
@@ -105,7 +96,7 @@ def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait()
         player.wait(timeout=60)
-    got = anyreader_messages(out)
+    got = anyreader_payloads(out)
     last = max(t for t, _ in got['/furuta/measured_state'])
     lost_s = (killed_at_ns - last) * 1e-9
     print(f'SIGKILL: last readable message {lost_s:.3f} s before the kill')
@@ -161,7 +152,7 @@ def test_record_play_record_round_trip_keeps_every_message(
         time.sleep(1.0)
         os.killpg(rec.pid, signal.SIGINT)
         assert rec.wait(timeout=30) == 0
-    before, after = anyreader_messages(src), anyreader_messages(out)
+    before, after = anyreader_payloads(src), anyreader_payloads(out)
     played = {t: m for t, m in before.items() if t in bagio.CONTRACT}
     assert set(after) == set(played)
     for topic, msgs in played.items():

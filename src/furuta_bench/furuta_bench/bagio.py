@@ -62,6 +62,35 @@ def cycle_marker(event: int, stamp_ns: int, cycle: str, scheme: str, repeat: int
     return bytes(store.serialize_cdr(msg, 'furuta_interfaces/msg/CycleMarker'))
 
 
+def write_streams(path: pathlib.Path, stamps: np.ndarray, streams: dict[str, np.ndarray], *,
+                  storage: str = 'mcap', events: list[tuple[int, str, bytes]] = (),
+                  custom_data: dict[str, str] | None = None) -> None:
+    """Write columns of fixed-layout records (cdr.encode_*) as a bag, one message per stamp each.
+
+    ``events`` are (stamp [ns], topic, payload) of sparse messages (cycle markers), each written
+    before the first sample at or after its stamp, or after the last one. Types come from the
+    contract (FurutaState for topics outside it, such as the simulators' true state).
+    """
+    store = typestore()
+    with Writer(path, version=9, storage_plugin=STORAGES[storage]) as writer:
+        for key, value in (custom_data or {}).items():
+            writer.set_custom_data(key, value)
+        topics = list(dict.fromkeys([*streams, *(topic for _, topic, _ in events)]))
+        connections = {topic: writer.add_connection(
+            topic, CONTRACT.get(topic, 'furuta_interfaces/msg/FurutaState'), typestore=store)
+            for topic in topics}
+        pending = sorted(events, key=lambda e: e[0])
+        raw = {topic: (rec.tobytes(), rec.dtype.itemsize) for topic, rec in streams.items()}
+        for k, stamp in enumerate(stamps.tolist()):
+            while pending and pending[0][0] <= stamp:
+                ev_ns, topic, payload = pending.pop(0)
+                writer.write(connections[topic], ev_ns, payload)
+            for topic, (blob, n) in raw.items():
+                writer.write(connections[topic], stamp, blob[k * n:(k + 1) * n])
+        for ev_ns, topic, payload in pending:  # e.g. the END of a window that closes with the run
+            writer.write(connections[topic], ev_ns, payload)
+
+
 def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, storage: str = 'mcap',
                repeat: int = 0) -> pathlib.Path:
     """Write a lockstep tape as a rosbag2 bag with the contract's topics.
@@ -89,29 +118,12 @@ def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, stora
         '/furuta/arm_torque': cdr.encode_wrench_torques(stamps, tape.arm_torque[idx]),
         '/furuta/applied_torque': cdr.encode_wrench_torques(stamps, tape.applied_torque[idx]),
     }
-    store = typestore()
-    with Writer(path, version=9, storage_plugin=STORAGES[storage]) as writer:
-        writer.set_custom_data('furuta.scenario', yaml.safe_dump(scenario_to_mapping(s)))
-        writer.set_custom_data('furuta.source', 'furuta sim (lockstep runner)')
-        connections = {topic: writer.add_connection(
-            topic, CONTRACT.get(topic, 'furuta_interfaces/msg/FurutaState'), typestore=store)
-            for topic in [*streams, '/furuta/cycle']}
-        start_ns = int(round(s.cycle.start * 1e9))
-        end_ns = int(round(min(s.cycle.start + s.cycle.duration, s.duration) * 1e9))
-        events = [(start_ns, 0), (end_ns, 1)]
-        raw = {topic: rec.tobytes() for topic, rec in streams.items()}
-        size = {topic: rec.dtype.itemsize for topic, rec in streams.items()}
-
-        def write_marker(ev_ns: int, event: int) -> None:
-            writer.write(connections['/furuta/cycle'], ev_ns, cycle_marker(
-                event, ev_ns, s.cycle.kind, s.estimator.model, repeat, s.cycle.duration))
-
-        for k, stamp in enumerate(stamps.tolist()):
-            while events and events[0][0] <= stamp:
-                write_marker(*events.pop(0))
-            for topic, blob in raw.items():
-                n = size[topic]
-                writer.write(connections[topic], stamp, blob[k * n:(k + 1) * n])
-        for ev_ns, event in events:  # the END of a window that closes with the run
-            write_marker(ev_ns, event)
+    start_ns = int(round(s.cycle.start * 1e9))
+    end_ns = int(round(min(s.cycle.start + s.cycle.duration, s.duration) * 1e9))
+    markers = [(ev_ns, '/furuta/cycle', cycle_marker(event, ev_ns, s.cycle.kind, s.estimator.model,
+                                                      repeat, s.cycle.duration))
+               for ev_ns, event in ((start_ns, 0), (end_ns, 1))]
+    write_streams(path, stamps, streams, storage=storage, events=markers, custom_data={
+        'furuta.scenario': yaml.safe_dump(scenario_to_mapping(s)),
+        'furuta.source': 'furuta sim (lockstep runner)'})
     return path

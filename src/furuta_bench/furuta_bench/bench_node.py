@@ -125,9 +125,11 @@ class BenchNode(Node):
         if self.identifying:
             action = self.sequencer.step(t, msg.phi, msg.phi_dot)
             self._torque.publish(t, action.torque)
+            switch_to = None
         else:
             action = self.sequencer.step(t)
             self._reference.publish(t, action.reference)
+            switch_to = action.switch_to
         for event, run in action.markers:
             m = CycleMarker(event=event, cycle=run.cycle, scheme=run.scheme, repeat=run.repeat,
                             duration_s=self.sequencer.duration_ns * 1e-9)
@@ -135,8 +137,8 @@ class BenchNode(Node):
             self._cycle.publish(m)
             self.get_logger().info(f'{"START" if event == 0 else "END"} {run.cycle}/{run.scheme} '
                                    f'repeat {run.repeat} at {t * 1e-9:.3f} s')
-        if getattr(action, 'switch_to', None) is not None:
-            self._switch(action.switch_to)
+        if switch_to is not None:
+            self._switch(switch_to)
         if action.done and not self._finished:
             self._finish()
 

@@ -22,7 +22,7 @@ import math
 import pathlib
 import sys
 
-from .dataio import DataError, load_run, load_runs, parse_mapping
+from .dataio import DataError, load_run, load_runs, parse_mapping, parse_values
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,16 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', action='store_true', help='print the full result as JSON')
     parser.add_argument('--plots', metavar='DIR', help='write φ̇-vs-M and steady-state-map plots')
     parser.add_argument('--yaml', metavar='OUT', help='write a friction_estimator parameters YAML')
-
-
-def _meta(items: list[str] | None) -> dict:
-    meta = {}
-    for key, value in parse_mapping(items, '--set').items():
-        try:
-            meta[key] = float(value)
-        except ValueError:
-            meta[key] = value
-    return meta
 
 
 def _format(result: dict) -> str:
@@ -113,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
             print('furuta identify: no DATA (give files, or --simulate DIR)', file=sys.stderr)
             return 2
         columns, units, meta = parse_mapping(args.columns, '--columns'), \
-            parse_mapping(args.units, '--units'), _meta(args.meta)
+            parse_mapping(args.units, '--units'), parse_values(args.meta, '--set')
         if args.kind:
             meta['kind'] = args.kind
         runs = [r for p in paths for r in load_runs(p, columns=columns, units=units, meta=meta)]

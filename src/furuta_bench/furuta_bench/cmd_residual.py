@@ -24,7 +24,7 @@ import sys
 import numpy as np
 import yaml
 
-from .dataio import DataError, load_run, parse_mapping
+from .dataio import DataError, load_run, parse_mapping, parse_values
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -197,12 +197,7 @@ def main(args: argparse.Namespace) -> int:
     """Load, split, search, report."""
     from . import residual as rs
     try:
-        meta = {}
-        for k, v in parse_mapping(args.meta, '--set').items():
-            try:
-                meta[k] = float(v)
-            except ValueError:
-                meta[k] = v
+        meta = parse_values(args.meta, '--set')
         if args.kind:
             meta['kind'] = args.kind
         model = load_model(args.model) if args.model else None

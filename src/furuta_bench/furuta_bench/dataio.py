@@ -33,6 +33,9 @@ class Run:
     t: np.ndarray
     columns: dict[str, np.ndarray]
     meta: dict = dataclasses.field(default_factory=dict)
+    #: cycle markers of a bag (cdr.decode_cycle_marker fields, ``t`` on the run's time axis [s]),
+    #: sorted by time
+    markers: list[dict] = dataclasses.field(default_factory=list)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.columns:
@@ -54,6 +57,17 @@ def parse_mapping(items: list[str] | None, what: str) -> dict[str, str]:
         if not sep or not key or not value:
             raise DataError(f'{what} {item!r}: expected NAME=VALUE')
         out[key.strip()] = value.strip()
+    return out
+
+
+def parse_values(items: list[str] | None, what: str) -> dict[str, float | str]:
+    """Like :func:`parse_mapping`, with the values that read as numbers made floats."""
+    out: dict[str, float | str] = {}
+    for key, value in parse_mapping(items, what).items():
+        try:
+            out[key] = float(value)
+        except ValueError:
+            out[key] = value
     return out
 
 
@@ -135,10 +149,11 @@ def load_mat(path: str | pathlib.Path, columns: dict[str, str], units: dict[str,
 
 def load_bag(path: str | pathlib.Path) -> Run:
     """Arm and pendulum columns of a bag on the topic contract, stamps as time."""
+    from . import cdr
     from .bagread import BagError, furuta_states, read_bag, wrench_torques
     try:
         bag = read_bag(path, topics=['/furuta/measured_state', '/furuta/applied_torque',
-                                     '/furuta/arm_torque'])
+                                     '/furuta/arm_torque', '/furuta/cycle'])
     except BagError as exc:
         raise DataError(str(exc)) from exc
     if '/furuta/measured_state' not in bag.topics:
@@ -157,7 +172,12 @@ def load_bag(path: str | pathlib.Path) -> Run:
             raw['torque'] = tq[idx]
             break
     meta = yaml.safe_load(bag.custom_data.get('furuta.experiment', '{}')) or {}
-    return _finish(str(path), raw, {}, meta)
+    run = _finish(str(path), raw, {}, meta)
+    if '/furuta/cycle' in bag.topics:
+        markers = [cdr.decode_cycle_marker(p) for p in bag.topics['/furuta/cycle'].raw()]
+        run.markers = sorted(({**m, 't': (m['stamp_ns'] - int(t_ns[0])) * 1e-9} for m in markers),
+                             key=lambda m: m['t'])
+    return run
 
 
 #: marker ``cycle`` names of identification runs -> the meta key their ``scheme`` (level) fills
@@ -165,40 +185,31 @@ ID_LEVEL_KEYS = {'ramp': 'amplitude_nm', 'constant': 'torque_nm', 'presliding': 
                  'p_oscillation': 'K_p', 'velocity': 'v_ref'}
 
 
-def split_by_markers(path: str | pathlib.Path, run: Run) -> list[Run]:
-    """The identification windows of a bag recorded by the bench, one Run each.
+def split_by_markers(run: Run) -> list[Run]:
+    """The identification windows of a bench bag, one Run each (the run whole without them).
 
     The bench marks each run with START/END whose ``cycle`` is the experiment kind and whose
-    ``scheme`` is its level; a bag without such markers is returned whole.
+    ``scheme`` is its level.
     """
-    from . import cdr
-    from .bagread import read_bag
-    bag = read_bag(path, topics=['/furuta/cycle', '/furuta/measured_state'])
-    if '/furuta/cycle' not in bag.topics:
-        return [run]
-    markers = [cdr.decode_cycle_marker(raw) for raw in bag.topics['/furuta/cycle'].raw()]
-    from .bagread import furuta_states
-    t0 = int(furuta_states(bag.topics['/furuta/measured_state'])[0][0])
     out, start = [], {}
-    for m in sorted(markers, key=lambda m: m['stamp_ns']):
+    for m in run.markers:
         if m['cycle'] not in ID_LEVEL_KEYS:
             continue
         key = (m['cycle'], m['scheme'], m['repeat'])
         if m['event'] == 0:
-            start[key] = m['stamp_ns']
+            start[key] = m['t']
         elif key in start:
-            piece = run.slice((start.pop(key) - t0) * 1e-9, (m['stamp_ns'] - t0) * 1e-9)
+            piece = run.slice(start.pop(key), m['t'])
             piece.meta.update({'kind': m['cycle'], ID_LEVEL_KEYS[m['cycle']]: float(m['scheme']),
                                'repeat': m['repeat']})
-            piece.source = f'{path}#{m["cycle"]}={m["scheme"]}/r{m["repeat"]}'
+            piece.source = f'{run.source}#{m["cycle"]}={m["scheme"]}/r{m["repeat"]}'
             out.append(piece)
     return out or [run]
 
 
 def load_runs(path: str | pathlib.Path, **kwargs) -> list[Run]:
     """Like :func:`load_run`, but a bench bag of identification runs gives one Run per run."""
-    run = load_run(path, **kwargs)
-    return split_by_markers(path, run) if pathlib.Path(path).is_dir() else [run]
+    return split_by_markers(load_run(path, **kwargs))
 
 
 def load_run(path: str | pathlib.Path, *, columns: dict[str, str] | None = None,

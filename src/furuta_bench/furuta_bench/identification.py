@@ -99,10 +99,8 @@ def tape_run(meta: dict, tape: ArmTape, source: str = 'simulated arm') -> Run:
 
 def write_arm_bag(meta: dict, tape: ArmTape, path: str | pathlib.Path, *, decimate: int = 1) -> pathlib.Path:
     """Record an arm experiment: /furuta/measured_state (θ = 0) and /furuta/applied_torque."""
-    from rosbags.rosbag2 import Writer
-
     from . import cdr
-    from .bagio import CONTRACT, typestore
+    from .bagio import write_streams
 
     idx = np.arange(0, len(tape.t), decimate)
     stamps = np.round(tape.t[idx] * 1e9).astype(np.int64)
@@ -111,13 +109,7 @@ def write_arm_bag(meta: dict, tape: ArmTape, path: str | pathlib.Path, *, decima
     streams = {'/furuta/measured_state': cdr.encode_furuta_states(stamps, x),
                '/furuta/applied_torque': cdr.encode_wrench_torques(stamps, tape.torque[idx])}
     path = pathlib.Path(path)
-    with Writer(path, version=9) as writer:
-        writer.set_custom_data('furuta.experiment', yaml.safe_dump(meta))
-        conns = {t: writer.add_connection(t, CONTRACT[t], typestore=typestore()) for t in streams}
-        blobs = {t: (rec.tobytes(), rec.dtype.itemsize) for t, rec in streams.items()}
-        for k, stamp in enumerate(stamps.tolist()):
-            for topic, (blob, size) in blobs.items():
-                writer.write(conns[topic], stamp, blob[k * size:(k + 1) * size])
+    write_streams(path, stamps, streams, custom_data={'furuta.experiment': yaml.safe_dump(meta)})
     return path
 
 
@@ -137,10 +129,9 @@ def _sign_groups(runs: list[Run]) -> dict[int, list[Run]]:
 
 
 def _velocity_threshold(run: Run, quantization: float) -> float:
-    """Stuck below max(10 q / T-ish noise level, 5 x the velocity noise at rest)."""
+    """Stuck below max(5 x the typical sample-to-sample velocity change, 10 encoder steps, 1e-3)."""
     v = run['phi_dot']
-    dt = float(np.median(np.diff(run.t)))
-    return max(5.0 * float(np.median(np.abs(np.diff(v)))), 10.0 * quantization, 1e-3) if dt else 1e-3
+    return max(5.0 * float(np.median(np.abs(np.diff(v)))), 10.0 * quantization, 1e-3)
 
 
 def identify_runs(runs: list[Run], *, J_arm: float = 0.0014, quantization: float = 1e-4,
@@ -333,7 +324,7 @@ def dc_motor_regressors(run: Run, *, smooth_s: float = 0.06, skip_s: float = 1.0
     Savitzky-Golay (cubic, ``smooth_s`` window); the first ``skip_s`` are left out (start-up).
     """
     dt = float(np.median(np.diff(run.t)))
-    win = max(5, int(round(smooth_s / dt)) | 1)
+    win = idf.savgol_window(dt, smooth_s)
     phi, th = run['phi'], run['theta']
     d = {name: (signal.savgol_filter(x, win, 3, deriv=1, delta=dt),
                 signal.savgol_filter(x, win, 3, deriv=2, delta=dt)) for name, x in

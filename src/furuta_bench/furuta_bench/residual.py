@@ -42,6 +42,7 @@ from scipy import signal
 
 from furuta_friction import lugre
 from furuta_friction._jit import njit
+from furuta_friction.identify import savgol_window
 
 from .dataio import DataError, Run
 
@@ -82,7 +83,7 @@ class Segment:
 
 def _derivatives(t: np.ndarray, x: np.ndarray, smooth_s: float) -> tuple[np.ndarray, np.ndarray]:
     dt = float(np.median(np.diff(t)))
-    win = max(7, int(round(smooth_s / dt)) | 1)
+    win = savgol_window(dt, smooth_s, minimum=7)
     return (signal.savgol_filter(x, win, 3, deriv=1, delta=dt),
             signal.savgol_filter(x, win, 3, deriv=2, delta=dt))
 
@@ -127,7 +128,7 @@ def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
         unit = 'Nm'
     elif kind == 'dc_motor':
         from .identification import dc_motor_regressors
-        X, y_v, names, kept = dc_motor_regressors(run, skip_s=0.0, smooth_s=smooth_s)
+        X, y_v, names, _ = dc_motor_regressors(run, skip_s=0.0, smooth_s=smooth_s)
         base, y = X, y_v
         sig['u'] = run['voltage']
         sig['theta'] = run['theta']
@@ -152,14 +153,13 @@ def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
     # parallel filtering: the target and the input through the same smoothing as the
     # derivatives, or the smoothing itself would pose as a lag of the drive
     dt = float(np.median(np.diff(t)))
-    win = max(7, int(round(smooth_s / dt)) | 1)
+    win = savgol_window(dt, smooth_s, minimum=7)
     y = signal.savgol_filter(np.asarray(y, float), win, 3)
     sig['u'] = signal.savgol_filter(sig['u'], win, 3)
     # lagged and delayed inputs for the drive candidates, made before any sample is left out
     sig['u_lag'] = np.column_stack([sig['u'] - _first_order_lag(sig['u'], dt, tau) for tau in LAG_GRID])
     sig['u_delay'] = np.column_stack([sig['u'] - np.r_[np.full(d, sig['u'][0]), sig['u'][:-d]]
                                       for d in DELAY_GRID])
-    sig['dt'] = np.full(len(t), dt)
     seg = Segment(run.source, kind, t, np.asarray(y, float), np.asarray(base, float), tuple(names),
                   sig, unit, known)
     return seg.take(keep)
@@ -338,6 +338,7 @@ class Added:
 
     name: str
     param: float | None
+    at_grid_edge: bool = False  # decided when chosen: a grid (spectral peaks) may change later
 
 
 def _design(seg: Segment, added: list[Added]) -> tuple[np.ndarray, list[str]]:
@@ -473,7 +474,7 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                               f'{100 * top["reduction"]:.1f} % (held-out BIC gain '
                               f'{top["heldout_bic_gain"]:.1f}): not worth its parameters; stop'))
             break
-        added.append(Added(top['effect'], top['param']))
+        added.append(Added(top['effect'], top['param'], top['at_grid_edge']))
         mse_now = top['validation_mse']
         edge_note = (' (at the edge of its grid: the value may lie beyond it, or the term stands '
                      'in for something the library lacks)') if top['at_grid_edge'] else ''
@@ -499,11 +500,8 @@ def _report(fit: list[Segment], validation: list[Segment], added: list[Added], s
         keys = [n for n in names if n.startswith(f'{a.name}.')]
         c = np.array([coefs[k] for k in keys])
         s = np.array([std[names.index(k)] for k in keys])
-        grid = REGISTRY[a.name].grid(fit)
         effects.append({'effect': a.name, 'description': REGISTRY[a.name].description,
-                        'param': a.param,
-                        'at_grid_edge': a.param is not None and len(grid) > 2
-                        and a.param in (grid[0], grid[-1]),
+                        'param': a.param, 'at_grid_edge': a.at_grid_edge,
                         'coefficients': dict(zip(keys, c.tolist(), strict=True)),
                         'std': dict(zip(keys, s.tolist(), strict=True)),
                         'physical': REGISTRY[a.name].physical(c, a.param, base_model)})
@@ -622,7 +620,7 @@ def free_response(run: Run, *, fit_fraction: float = 0.6, min_gain: float = 0.05
                 'final_angle_rad': float(sim[-1]), 'measured_final_angle_rad': float(pp[-1]),
                 'simulated': sim}
 
-    current = fit([])
+    base = current = fit([])
     steps = []
     while True:
         tried = []
@@ -648,6 +646,5 @@ def free_response(run: Run, *, fit_fraction: float = 0.6, min_gain: float = 0.05
         steps.append({'chosen': term, 'candidates': ranking,
                       'reason': f'added {term}: held-out φ error −{100 * gain:.1f} %'})
         current = best
-    base = fit([])
     return {'t': tt, 'phi': pp, 'split_index': split, 'before': base, 'after': current,
             'steps': steps}

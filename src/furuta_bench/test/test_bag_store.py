@@ -7,7 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
-from rosbags.highlevel import AnyReader
+from bags import anyreader_payloads
 
 from furuta_bench import bagio, bagread, cdr
 from furuta_bench.bagwriter import SegmentedBagWriter
@@ -16,15 +16,6 @@ from furuta_bench.scenario import Scenario
 
 STATE = '/furuta/measured_state'
 ESTIMATE = '/furuta/friction_estimate'
-
-
-def anyreader_payloads(path: pathlib.Path) -> dict[str, list[tuple[int, bytes]]]:
-    """(log time, payload) per topic, through rosbags."""
-    out: dict[str, list[tuple[int, bytes]]] = {}
-    with AnyReader([path], default_typestore=bagio.typestore()) as reader:
-        for conn, stamp, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((stamp, bytes(raw)))
-    return out
 
 
 def write_states(writer: SegmentedBagWriter, clock: list[float], n: int, rate_hz: float) -> np.ndarray:

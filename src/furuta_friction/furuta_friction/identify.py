@@ -126,6 +126,11 @@ def friction_levels(events: list[StickSlipEvent]) -> dict[str, Estimate]:
     return out
 
 
+def savgol_window(dt: float, smooth_s: float, minimum: int = 5) -> int:
+    """Odd Savitzky-Golay window of about ``smooth_s`` seconds at sample time dt, >= ``minimum``."""
+    return max(minimum, int(round(smooth_s / dt)) | 1)
+
+
 def sliding_friction(t: np.ndarray, v: np.ndarray, torque: np.ndarray, *, J_arm: float,
                      v_min: float, smooth_s: float = 0.02) -> dict[str, Estimate]:
     """F_c± (and F_v±) from the sliding branch of ramp data, inertia-corrected (4.2.1, eq. 4.1).
@@ -138,7 +143,7 @@ def sliding_friction(t: np.ndarray, v: np.ndarray, torque: np.ndarray, *, J_arm:
     """
     t, v, M = (np.asarray(a, float) for a in (t, v, torque))
     dt = float(np.median(np.diff(t)))
-    window = max(5, int(round(smooth_s / dt)) | 1)
+    window = savgol_window(dt, smooth_s)
     acc = signal.savgol_filter(v, window, 2, deriv=1, delta=dt)
     friction = M - J_arm * acc
     out = {}

@@ -24,6 +24,7 @@ import numpy as np
 
 from furuta_friction import kernels as fk
 from furuta_friction._jit import njit
+from furuta_friction.fields import require_finite_numbers
 from furuta_friction.params import FrictionParams
 
 from .kernels import quantize
@@ -64,10 +65,8 @@ class ArmEffects:
 
     def __post_init__(self) -> None:
         """Refuse non-finite values and impossible ones, naming the field."""
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f'effects.{f.name} = {value!r}: must be a finite number')
+        require_finite_numbers(self, lambda name, value, reason: ValueError(
+            f'effects.{name} = {value!r}: {reason}'))
         for name in ('lag_s', 'back_emf_nm_s_per_rad', 'spring_nm_per_rad'):
             if getattr(self, name) < 0:
                 raise ValueError(f'effects.{name} = {getattr(self, name)!r}: must be >= 0')
