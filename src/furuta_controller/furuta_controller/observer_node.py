@@ -16,6 +16,7 @@ from rclpy.node import Node
 
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    SAMPLE_QOS,
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
@@ -63,7 +64,7 @@ class ObserverNode(Node):
         self._friction = 0.0
         self._pub = StatePublisher(self, '/furuta/estimated_state')
         self.create_subscription(FurutaState, '/furuta/measured_state', self._on_state,
-                                 CONTRACT_QOS)
+                                 SAMPLE_QOS)
         self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_torque,
                                  CONTRACT_QOS)
         self.create_subscription(FrictionEstimate, '/furuta/friction_estimate', self._on_friction,

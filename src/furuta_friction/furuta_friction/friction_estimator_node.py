@@ -20,7 +20,7 @@ from furuta_interfaces.msg import FrictionEstimate, FurutaState
 
 from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
 from .params import FrictionParams
-from .ros_support import CONTRACT_QOS, PUBLISHER_QOS, ParameterSnapshot, ParamSpec, spin
+from .ros_support import CONTRACT_QOS, PUBLISHER_QOS, SAMPLE_QOS, ParameterSnapshot, ParamSpec, spin
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,7 +92,7 @@ class FrictionEstimatorNode(Node):
             self.destroy_subscription(self._state_subscription)
         topic = '/furuta/measured_state' if source == 'measured' else '/furuta/estimated_state'
         self._state_subscription = self.create_subscription(
-            FurutaState, topic, lambda m: self._on_state(m, source), CONTRACT_QOS)
+            FurutaState, topic, lambda m: self._on_state(m, source), SAMPLE_QOS)
         self._source = source
 
     def _on_reference(self, msg: FurutaState) -> None:

@@ -33,6 +33,10 @@ CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is
 #: full); the loop's readers keep their own short queues
 PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: readers for which every state is one integration step (friction estimator, observer): 1 s at
+#: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
+#: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine
+SAMPLE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclasses.dataclass(frozen=True)
