@@ -2,11 +2,15 @@
 
 1. real time: plant_sim at RATE Hz (default 1000) with observer, friction_estimator and controller
    as four processes; after the loop closes, SECONDS (default 60) of running; plant_sim's status
-   gives the missed-period percentage and the state->command latency p50/p99. Measured with the
-   controller's ``friction_sync`` both ``same_stamp`` (wait for the estimate of the state: three
-   hops) and ``latest`` (newest estimate: the estimator leaves the critical path);
-2. lockstep: the same four processes with plant_sim publishing /clock; steps per second, also for
-   both settings.
+   gives the missed-period percentage over the measured window and the state->command latency
+   p50/p99 (since the loop closed). Measured with the controller's ``friction_sync`` both
+   ``same_stamp`` (wait for the estimate of the state: three hops) and ``latest`` (newest
+   estimate: the estimator leaves the critical path);
+2. lockstep: the same four processes with plant_sim publishing /clock; steps per second over the
+   window, also for both settings.
+
+Each is run with the nodes' ``realtime_priority`` 0 (normal scheduling) and 50 (SCHED_FIFO;
+refused without privilege, and the nodes' logs say so), with the CPU load of every process.
 
 Run: ``. env.sh && python benchmarks/bench_graph.py [SECONDS] [RATE]``.
 """
@@ -53,20 +57,22 @@ def plant_status(node, seconds: float) -> dict[str, float]:
     return latest
 
 
-def run(mode: str, seconds: float, rate: float, domain: int, sync: str) -> dict[str, float]:
+def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
+        priority: int) -> dict[str, float]:
     """Start the graph in ``mode``, wait for the loop, measure for ``seconds``."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     logdir = tempfile.mkdtemp(prefix=f'bench_graph_{mode}_')
     sim_time = 'use_sim_time:=true' if mode == 'lockstep' else 'use_sim_time:=false'
     period = f'sample_time:={1.0 / rate}'
+    rt = f'realtime_priority:={priority}'
     procs = [start(env, logdir, 'furuta_plant_sim', 'plant_sim', f'clock_mode:={mode}',
-                   f'rate_hz:={rate}'),
+                   f'rate_hz:={rate}', rt),
              # observer and estimator keep no time of their own: no /clock for them
-             start(env, logdir, 'furuta_controller', 'observer', period),
-             start(env, logdir, 'furuta_friction', 'friction_estimator', period),
+             start(env, logdir, 'furuta_controller', 'observer', period, rt),
+             start(env, logdir, 'furuta_friction', 'friction_estimator', period, rt),
              start(env, logdir, 'furuta_controller', 'controller', sim_time, period,
-                   f'friction_sync:={sync}')]
+                   f'friction_sync:={sync}', rt)]
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('bench_graph')
     try:
@@ -74,7 +80,11 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str) -> dict[
             if plant_status(node, 1.0).get('periods', 0) > 0:
                 break
         before = plant_status(node, 1.5)
+        cpu_before, wall_before = [cpu_seconds(p.pid) for p in procs], time.monotonic()
         after = plant_status(node, seconds)
+        wall = time.monotonic() - wall_before
+        cpu = [(c1 - c0) / wall for c0, c1 in zip(cpu_before, [cpu_seconds(p.pid) for p in procs],
+                                                   strict=True)]
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -85,28 +95,56 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str) -> dict[
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
-    after['theta_end'] = after.get('theta', float('nan'))
-    after['window_periods'] = after.get('periods', 0) - before.get('periods', 0)
-    return after
+    periods = after.get('periods', 0) - before.get('periods', 0)
+    missed = after.get('missed', 0) - before.get('missed', 0)
+    # over the measured window only: start-up (discovery, the first periods) is not counted
+    return {**after, 'theta_end': after.get('theta', float('nan')), 'window_periods': periods,
+            'window_rate_hz': periods / wall, 'window_missed_percent': 100.0 * missed / max(1, periods),
+            'cpu': dict(zip(NODES, cpu, strict=True))}
+
+
+NODES = ('plant_sim', 'observer', 'friction_estimator', 'controller')
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a process and its threads (/proc/PID/stat)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            fields = f.read().rsplit(')', 1)[1].split()
+    except FileNotFoundError:
+        return float('nan')
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def cpu_line(result: dict) -> str:
+    """Per-process CPU load in % of one core."""
+    return ', '.join(f'{name} {100 * load:.0f} %' for name, load in result['cpu'].items())
 
 
 def main() -> int:
-    """Print the measurements."""
+    """Print the measurements: normal scheduling and SCHED_FIFO side by side, in one run."""
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
-    for k, sync in enumerate(('same_stamp', 'latest')):
-        rt = run('realtime', seconds, rate, 61 + k, sync)
-        print(f'realtime {rate:.0f} Hz, {seconds:.0f} s, 4 processes, friction_sync {sync}: '
-              f'achieved {rt.get("window_periods", 0) / seconds:.0f} Hz, missed '
-              f'{rt.get("missed_percent", float("nan")):.2f} %, state->command latency p50 '
-              f'{rt.get("latency_p50_ms", float("nan")):.2f} ms '
-              f'p99 {rt.get("latency_p99_ms", float("nan")):.2f} ms, '
-              f'θ at end {rt["theta_end"]:.3f} rad', flush=True)
-    for k, sync in enumerate(('same_stamp', 'latest')):
-        ls = run('lockstep', min(seconds, 20.0), rate, 63 + k, sync)
-        print(f'lockstep, 4 processes, friction_sync {sync}: '
-              f'{ls.get("steps_per_second", float("nan")):.0f} steps/s (goal >= 1500), '
-              f'θ at end {ls["theta_end"]:.3f} rad', flush=True)
+    domain = 61
+    for priority in (0, 50):
+        for sync in ('same_stamp', 'latest'):
+            rt = run('realtime', seconds, rate, domain, sync, priority)
+            domain += 1
+            print(f'realtime {rate:.0f} Hz, {seconds:.0f} s, 4 processes, realtime_priority {priority}, '
+                  f'friction_sync {sync}: achieved {rt["window_rate_hz"]:.0f} Hz, missed '
+                  f'{rt["window_missed_percent"]:.2f} %, state->command latency p50 '
+                  f'{rt.get("latency_p50_ms", float("nan")):.2f} ms '
+                  f'p99 {rt.get("latency_p99_ms", float("nan")):.2f} ms, tick interval p1/p99 '
+                  f'{rt.get("tick_interval_p1_ms", float("nan")):.2f}/'
+                  f'{rt.get("tick_interval_p99_ms", float("nan")):.2f} ms, '
+                  f'θ at end {rt["theta_end"]:.3f} rad; CPU {cpu_line(rt)}', flush=True)
+    for priority in (0, 50):
+        for sync in ('same_stamp', 'latest'):
+            ls = run('lockstep', min(seconds, 20.0), rate, domain, sync, priority)
+            domain += 1
+            print(f'lockstep, 4 processes, realtime_priority {priority}, friction_sync {sync}: '
+                  f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 1500), '
+                  f'θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
     print(f'goals: 1 kHz with <= 0.1 % missed and p99 <= 1 ms; machine: {os.cpu_count()} cores')
     return 0
 

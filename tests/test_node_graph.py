@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 import time
 
@@ -119,6 +120,31 @@ def test_non_finite_input_latches_zero_torque_until_cleared(
 
 
 
+def test_realtime_priority_schedules_the_node_process_and_is_read_only(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """``realtime_priority:=10`` is applied at start and cannot be changed live.
+
+    The node's threads are at SCHED_FIFO 10 as its log says (or the log says the OS refused and
+    they are not); ``param set`` of it is refused and the value stays.
+    """
+    with Graph(ros_env, tmp_path) as graph:
+        proc = graph.start('furuta_friction', 'friction_estimator', 'realtime_priority:=10')
+        assert graph.param('get', '/friction_estimator', 'realtime_priority').stdout.strip() \
+            == '10', graph.logs()
+        log = (tmp_path / 'friction_estimator.log').read_text()
+        tids = [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
+        policies = {os.sched_getscheduler(t) for t in tids}
+        if 'SCHED_FIFO priority 10 on' in log:
+            assert policies == {os.SCHED_FIFO}, log
+            assert {os.sched_getparam(t).sched_priority for t in tids} == {10}
+        else:
+            assert 'realtime_priority = 10 refused by the OS' in log, log
+            assert policies == {os.SCHED_OTHER}
+        refused = graph.param('set', '/friction_estimator', 'realtime_priority', '20')
+        assert refused.returncode == 1 and 'read-only' in refused.stderr, refused.stderr
+        assert graph.param('get', '/friction_estimator', 'realtime_priority').stdout.strip() == '10'
+
+
 def test_hw_bridge_end_to_end_with_the_emulated_device(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """device_emulator behind a pty + hw_bridge, separate processes.
@@ -183,15 +209,16 @@ def test_closed_loop_through_hw_bridge_and_the_emulated_device(
     monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
         (time.monotonic(), m.theta)), 100)
     link = tmp_path / 'tty'
-    T = 'sample_time:=0.002'
+    T, RT = 'sample_time:=0.002', 'realtime_priority:=50'
     with Graph(ros_env, tmp_path) as graph:
         emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
-                                    '--theta0', '0.1', '--release-after', '50', '--link', str(link))
+                                    '--theta0', '0.1', '--release-after', '50', '--link', str(link),
+                                    '--realtime-priority', '50')
         assert emulator.stdout.readline().startswith('/dev/pts/')
-        graph.start('furuta_controller', 'observer', T)
-        graph.start('furuta_friction', 'friction_estimator', T, 'model:=lugre_freidovich')
-        graph.start('furuta_controller', 'controller', T, 'friction_sync:=latest')
-        graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}')
+        graph.start('furuta_controller', 'observer', T, RT)
+        graph.start('furuta_friction', 'friction_estimator', T, 'model:=lugre_freidovich', RT)
+        graph.start('furuta_controller', 'controller', T, 'friction_sync:=latest', RT)
+        graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}', RT)
         assert spin_until(monitor, lambda: len(thetas) > 100, 60), graph.logs()
         # released after 50 commands: from then on the controller holds it
         assert spin_until(monitor, lambda: thetas[-1][0] - thetas[100][0] > 6.0, 30), graph.logs()

@@ -35,13 +35,14 @@ from rclpy.node import Node
 from furuta_controller.references import Reference
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    SAMPLE_QOS,
     ParamSpec,
     StatePublisher,
     TorquePublisher,
     spin,
-    stamp_ns,
+    subscribe_raw,
 )
-from furuta_interfaces.msg import CycleMarker, FurutaState
+from furuta_interfaces.msg import CycleMarker
 
 from .bagio import CONTRACT
 from .sequencer import ID_EXPERIMENTS, BenchSequencer, ExperimentSequencer, bench_plan
@@ -107,11 +108,13 @@ class BenchNode(Node):
         self._ready = False
         self._last_t = 0
         self._finished = False
-        self.create_subscription(FurutaState, '/furuta/measured_state', self._on_state, CONTRACT_QOS)
+        # every state: the windows are counted in them (depth 10 lost one now and then in lockstep,
+        # and an END one state late made a 1.501 s window)
+        subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, SAMPLE_QOS)
         self.get_logger().info(f'bench: {len(plan)} windows of {values["duration_s"]} s')
 
-    def _on_state(self, msg: FurutaState) -> None:
-        t = self._last_t = stamp_ns(msg.header)
+    def _on_state(self, t: int, x: tuple[float, float, float, float]) -> None:
+        self._last_t = t
         if not self._ready:
             # start when the recorder listens (it alone subscribes to the markers) and the
             # parameter service answers
@@ -123,7 +126,7 @@ class BenchNode(Node):
                     self._torque.publish(t, 0.0)  # lockstep plant_sim waits for an answer
                 return
         if self.identifying:
-            action = self.sequencer.step(t, msg.phi, msg.phi_dot)
+            action = self.sequencer.step(t, x[0], x[1])
             self._torque.publish(t, action.torque)
             switch_to = None
         else:

@@ -15,3 +15,4 @@ controller:
     stale_periods: 200  # periods without a fresh state before the fault (0.2 s at 1 kHz: a loaded 2-core machine stalls for tens of ms) [1 .. 100000]
     k_u: 10.96  # voltage constant [V/Nm] (section 4.1) [1e-06 .. 1000000.0]
     u_max: 10.0  # voltage limit at the socket [V] [0.0 .. 10.0]
+    realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]

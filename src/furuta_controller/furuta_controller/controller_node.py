@@ -22,15 +22,14 @@ from std_srvs.srv import Trigger
 
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    REALTIME_PRIORITY,
     ParameterSnapshot,
     ParamSpec,
     StatusPublisher,
     TorquePublisher,
     spin,
-    stamp_ns,
-    state_vector,
+    subscribe_raw,
 )
-from furuta_interfaces.msg import FrictionEstimate, FurutaState
 from furuta_plant_sim.model import FurutaParams
 
 from .filters import FirstOrderLowPass
@@ -56,6 +55,7 @@ SPECS = [
               '1 kHz: a loaded 2-core machine stalls for tens of ms)', 1, 100000),
     ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
     ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
+    REALTIME_PRIORITY,
 ]
 
 
@@ -108,16 +108,15 @@ class ControllerNode(Node):
         self._active = None
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
         self._status = StatusPublisher(self, 'controller', 'furuta')
-        self.create_subscription(FurutaState, '/furuta/measured_state',
-                                 lambda m: self._on_state(m, 'measured'), CONTRACT_QOS)
+        subscribe_raw(self, 'state', '/furuta/measured_state',
+                      lambda ns, x: self._on_state(ns, x, 'measured'), CONTRACT_QOS)
         # the observer's estimate only when some state is fed back from it (saves a message)
         if any(self.settings.current.observed):
-            self.create_subscription(FurutaState, '/furuta/estimated_state',
-                                     lambda m: self._on_state(m, 'estimated'), CONTRACT_QOS)
-        self.create_subscription(FrictionEstimate, '/furuta/friction_estimate', self._on_friction,
-                                 CONTRACT_QOS)
-        self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,
-                                 CONTRACT_QOS)
+            subscribe_raw(self, 'state', '/furuta/estimated_state',
+                          lambda ns, x: self._on_state(ns, x, 'estimated'), CONTRACT_QOS)
+        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction,
+                      CONTRACT_QOS)
+        subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
         # staleness is judged over stale_periods; checking every 10 ms is plenty and keeps a 1 kHz
@@ -125,24 +124,24 @@ class ControllerNode(Node):
         self.create_timer(0.01, self._watchdog)
         self.create_timer(0.1, self._publish_status)
 
-    def _on_reference(self, msg: FurutaState) -> None:
-        self._reference = np.array(state_vector(msg))
+    def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
+        self._reference = np.array(x)
 
-    def _on_state(self, msg: FurutaState, key: str) -> None:
+    def _on_state(self, ns: int, x: tuple[float, float, float, float], key: str) -> None:
         if key == 'measured':
             # fresh state, whether or not a command follows; the staleness check arms once the
             # loop has run (start-up discovery can pause the first messages for a while)
             self._states_seen += 1
             if self._states_seen >= ARM_AFTER_STATES:
                 self._last_state_ns = self._clock_ns()
-        self._states[key][stamp_ns(msg.header)] = state_vector(msg)
-        self._try_compute(stamp_ns(msg.header))
+        self._states[key][ns] = x
+        self._try_compute(ns)
 
-    def _on_friction(self, msg: FrictionEstimate) -> None:
-        self._latest_friction = msg.torque
+    def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
+        self._latest_friction = torque
         if self.settings.current.wait_for_friction:
-            self._friction[stamp_ns(msg.header)] = msg.torque
-            self._try_compute(stamp_ns(msg.header))
+            self._friction[ns] = torque
+            self._try_compute(ns)
 
     def _try_compute(self, ns: int) -> None:
         s = self.settings.current

@@ -11,19 +11,18 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    REALTIME_PRIORITY,
     SAMPLE_QOS,
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
     spin,
-    stamp_ns,
+    subscribe_raw,
 )
-from furuta_interfaces.msg import FrictionEstimate, FurutaState
 from furuta_plant_sim.model import FurutaParams
 
 from .observer import HighGainObserver, high_gain_matrix
@@ -34,6 +33,7 @@ SPECS = [
     ParamSpec('roots_pendulum', [-1.0, -1.0], 'roots of s² + β1 s + β2 (Table C.2)'),
     ParamSpec('eps_arm', 1e-2, 'ε1 of the arm chain', 1e-6, 10.0),
     ParamSpec('eps_pendulum', 1e-2, 'ε2 of the pendulum chain', 1e-6, 10.0),
+    REALTIME_PRIORITY,
 ]
 
 
@@ -63,30 +63,29 @@ class ObserverNode(Node):
         self._torque = 0.0
         self._friction = 0.0
         self._pub = StatePublisher(self, '/furuta/estimated_state')
-        self.create_subscription(FurutaState, '/furuta/measured_state', self._on_state,
-                                 SAMPLE_QOS)
-        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_torque,
-                                 CONTRACT_QOS)
-        self.create_subscription(FrictionEstimate, '/furuta/friction_estimate', self._on_friction,
-                                 CONTRACT_QOS)
+        subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, SAMPLE_QOS)
+        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_torque, CONTRACT_QOS)
+        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction,
+                      CONTRACT_QOS)
 
-    def _on_torque(self, msg: WrenchStamped) -> None:
-        self._torque = msg.wrench.torque.z
+    def _on_torque(self, ns: int, torque: float) -> None:
+        self._torque = torque
 
-    def _on_friction(self, msg: FrictionEstimate) -> None:
-        self._friction = msg.torque
+    def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
+        self._friction = torque
 
-    def _on_state(self, msg: FurutaState) -> None:
+    def _on_state(self, ns: int, x: tuple[float, float, float, float]) -> None:
+        phi, _, theta, _ = x
         s = self.settings.current
         if self._observer is None or self._observer.sample_time != s.sample_time or \
                 not np.array_equal(self._observer.H, np.array(s.H)):
             # (re)start from the measured angles, velocities unknown (zero)
             self._observer = HighGainObserver(FurutaParams(), s.sample_time, np.array(s.H),
-                                              x0=(msg.phi, 0.0, msg.theta, 0.0))
+                                              x0=(phi, 0.0, theta, 0.0))
         elif self._previous is not None:
             self._observer.update(*self._previous, self._torque - self._friction)
-        self._previous = (msg.phi, msg.theta)
-        self._pub.publish(stamp_ns(msg.header), self._observer.x_hat)
+        self._previous = (phi, theta)
+        self._pub.publish(ns, self._observer.x_hat)
 
 
 def main(args: list[str] | None = None) -> None:

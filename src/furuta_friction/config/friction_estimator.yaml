@@ -6,6 +6,7 @@ friction_estimator:
     model: none  # friction model (furuta_friction.MODEL_NAMES) one of: none, coulomb, coulomb_stiction, coulomb_stribeck, coulomb_viscous, coulomb_regularized, dahl, lugre, lugre_freidovich, lugre_euler, lugre_observer_shiriaev, lugre_observer_freidovich
     sample_time: 0.001  # estimator sample time T [s]: the graph period [1e-05 .. 1.0]
     velocity_source: measured  # velocity the estimator uses one of: measured, estimated
+    realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]
     F_c_pos: 0.014  # F_c_pos (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     F_c_neg: 0.012  # F_c_neg (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     F_s_pos: 0.019  # F_s_pos (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]

@@ -13,14 +13,23 @@ from __future__ import annotations
 
 import dataclasses
 
-from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
-from furuta_interfaces.msg import FrictionEstimate, FurutaState
+from furuta_interfaces.msg import FrictionEstimate
 
+from . import wire
 from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
 from .params import FrictionParams
-from .ros_support import CONTRACT_QOS, PUBLISHER_QOS, SAMPLE_QOS, ParameterSnapshot, ParamSpec, spin
+from .ros_support import (
+    CONTRACT_QOS,
+    PUBLISHER_QOS,
+    REALTIME_PRIORITY,
+    SAMPLE_QOS,
+    ParameterSnapshot,
+    ParamSpec,
+    spin,
+    subscribe_raw,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +51,7 @@ def parameter_specs() -> list[ParamSpec]:
         ParamSpec('sample_time', 1e-3, 'estimator sample time T [s]: the graph period', 1e-5, 1.0),
         ParamSpec('velocity_source', 'measured', 'velocity the estimator uses',
                   choices=('measured', 'estimated')),
+        REALTIME_PRIORITY,
     ]
     for field in dataclasses.fields(FrictionParams):
         specs.append(ParamSpec(field.name, getattr(defaults, field.name),
@@ -81,27 +91,26 @@ class FrictionEstimatorNode(Node):
                                           PUBLISHER_QOS)
         self._state_subscription = None
         self._subscribe(self._active.velocity_source)
-        self.create_subscription(FurutaState, '/furuta/reference', self._on_reference,
-                                 CONTRACT_QOS)
-        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_torque,
-                                 CONTRACT_QOS)
+        subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
+        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_torque, CONTRACT_QOS)
 
     def _subscribe(self, source: str) -> None:
         """Listen to the state topic of the velocity source only (one message less per period)."""
         if self._state_subscription is not None:
             self.destroy_subscription(self._state_subscription)
         topic = '/furuta/measured_state' if source == 'measured' else '/furuta/estimated_state'
-        self._state_subscription = self.create_subscription(
-            FurutaState, topic, lambda m: self._on_state(m, source), SAMPLE_QOS)
+        self._state_subscription = subscribe_raw(
+            self, 'state', topic, lambda ns, x: self._on_state(ns, x, source), SAMPLE_QOS)
         self._source = source
 
-    def _on_reference(self, msg: FurutaState) -> None:
-        self._reference = (msg.phi, msg.phi_dot)
+    def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
+        self._reference = (x[0], x[1])
 
-    def _on_torque(self, msg: WrenchStamped) -> None:
-        self._last_torque = msg.wrench.torque.z
+    def _on_torque(self, ns: int, torque: float) -> None:
+        self._last_torque = torque
 
-    def _on_state(self, msg: FurutaState, source: str) -> None:
+    def _on_state(self, ns: int, x: tuple[float, float, float, float], source: str) -> None:
+        phi, phi_dot = x[0], x[1]
         settings = self.settings.current  # read once per tick
         if settings.velocity_source != self._source:
             self._subscribe(settings.velocity_source)
@@ -113,17 +122,13 @@ class FrictionEstimatorNode(Node):
             self.get_logger().info(f'friction model now {settings.model}')
         # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
         control = self._last_torque - self._last_output
-        torque = self._estimator.step(msg.phi_dot, control=control,
-                                      position_error=msg.phi - self._reference[0],
-                                      velocity_error=msg.phi_dot - self._reference[1],
-                                      position=msg.phi)
+        torque = self._estimator.step(phi_dot, control=control,
+                                      position_error=phi - self._reference[0],
+                                      velocity_error=phi_dot - self._reference[1],
+                                      position=phi)
         self._last_output = torque
-        # a fresh message each time: reusing one with the incoming header assigned into it broke
-        # delivery after a model switch (seen in the lockstep graph test)
-        out = FrictionEstimate(model=settings.model, torque=torque, z=self._estimator.z,
-                               velocity_used=msg.phi_dot)
-        out.header = msg.header
-        self._pub.publish(out)
+        self._pub.publish(wire.encode_friction(ns, settings.model, torque, self._estimator.z,
+                                               phi_dot))
 
 
 def main(args: list[str] | None = None) -> None:

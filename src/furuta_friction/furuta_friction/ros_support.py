@@ -25,7 +25,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from furuta_interfaces.msg import FurutaState
+from furuta_interfaces.msg import FrictionEstimate, FurutaState
+
+from . import realtime, wire
 
 #: readers: reliable, depth 10: what the measured rates of the notes were taken with
 CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -49,10 +51,12 @@ class ParamSpec:
     low: float | None = None
     high: float | None = None
     choices: Sequence[str] | None = None
+    read_only: bool = False  # read at start; ``param set`` is refused by rclpy itself
 
     def descriptor(self) -> ParameterDescriptor:
         """ParameterDescriptor with the range (ros2 param describe shows it)."""
-        d = ParameterDescriptor(name=self.name, description=self.description)
+        d = ParameterDescriptor(name=self.name, description=self.description,
+                                read_only=self.read_only)
         if self.choices:
             d.additional_constraints = 'one of: ' + ', '.join(self.choices)
         elif self.low is not None and self.high is not None:
@@ -172,27 +176,54 @@ def torque_message(ns: int, torque: float) -> WrenchStamped:
 
 
 class StatePublisher:
-    """Publishes FurutaState from vectors, reusing one message (construction is the cost)."""
+    """Publishes FurutaState from vectors, as CDR bytes (:mod:`furuta_friction.wire`)."""
 
     def __init__(self, node: Node, topic: str) -> None:
         self._pub = node.create_publisher(FurutaState, topic, PUBLISHER_QOS)
-        self._msg = FurutaState()
 
     def publish(self, ns: int, x: Sequence[float]) -> None:
         """Publish state x with stamp ns."""
-        self._pub.publish(fill_state(self._msg, ns, x))
+        self._pub.publish(wire.encode_state(ns, x))
 
 
 class TorquePublisher:
-    """Publishes WrenchStamped torques (wrench.torque.z), reusing one message."""
+    """Publishes WrenchStamped torques (wrench.torque.z), as CDR bytes."""
 
     def __init__(self, node: Node, topic: str) -> None:
         self._pub = node.create_publisher(WrenchStamped, topic, PUBLISHER_QOS)
-        self._msg = WrenchStamped()
 
     def publish(self, ns: int, torque: float) -> None:
         """Publish a torque [Nm] with stamp ns."""
-        self._pub.publish(fill_torque(self._msg, ns, torque))
+        self._pub.publish(wire.encode_torque(ns, torque))
+
+
+#: the loop's topics by message type: (rclpy class, decoder of its raw payload)
+DECODERS: dict[str, tuple[type, Callable[[bytes], tuple]]] = {
+    'state': (FurutaState, wire.decode_state),
+    'torque': (WrenchStamped, wire.decode_torque),
+    'friction': (FrictionEstimate, wire.decode_friction),
+}
+
+
+def subscribe_raw(node: Node, kind: str, topic: str, callback: Callable[..., None],
+                  qos: QoSProfile) -> Any:
+    """Subscribe ``topic`` raw and call ``callback(*decoded fields)`` per message.
+
+    ``kind`` is a key of :data:`DECODERS`. A payload that does not decode is dropped with a
+    warning naming the topic and the fault (throttled), and the loop goes on.
+    """
+    msg_type, decode = DECODERS[kind]
+    logger = node.get_logger()
+
+    def on_payload(payload: bytes) -> None:
+        try:
+            fields = decode(payload)
+        except wire.WireError as exc:
+            logger.warning(f'{topic}: {exc}; message dropped', throttle_duration_sec=5.0)
+            return
+        callback(*fields)
+
+    return node.create_subscription(msg_type, topic, on_payload, qos, raw=True)
 
 
 class StatusPublisher:
@@ -214,12 +245,29 @@ class StatusPublisher:
         self._pub.publish(msg)
 
 
+#: declared by the loop nodes; :func:`spin` applies it before the executor starts its threads
+REALTIME_PRIORITY = ParamSpec(
+    'realtime_priority', 0, 'SCHED_FIFO priority of the node process, 1-99, for a real-time run '
+    '(0: normal scheduling); read at start', 0, realtime.MAX_PRIORITY, read_only=True)
+
+
+def apply_realtime_priority(node: Node) -> None:
+    """Schedule the node's process as its ``realtime_priority`` says; log what the OS did."""
+    report = realtime.set_fifo_priority(node.get_parameter(REALTIME_PRIORITY.name).value)
+    if report.refused:
+        node.get_logger().warning(report.message())
+    elif report.priority:
+        node.get_logger().info(report.message())
+
+
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
     rclpy.init(args=args)
     node = None
     try:
         node = node_factory()
+        if node.has_parameter(REALTIME_PRIORITY.name):
+            apply_realtime_priority(node)
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
         executor.add_node(node)

@@ -10,3 +10,4 @@ hw_bridge:
     k_u: 10.96  # voltage constant [V/Nm] (section 4.1) [1e-06 .. 1000000.0]
     u_max: 10.0  # voltage limit at the socket [V] [0.0 .. 10.0]
     encoder_counts_per_rev: 65536  # arm encoder resolution [1 .. 1073741824]
+    realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]

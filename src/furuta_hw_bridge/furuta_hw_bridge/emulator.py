@@ -24,6 +24,7 @@ import time
 import tty
 
 from furuta_friction.params import FrictionParams
+from furuta_friction.realtime import set_fifo_priority
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant
 
@@ -109,7 +110,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--link', help='create a symlink to the device at this path')
     parser.add_argument('--release-after', type=int, default=100,
                         help='hold the pendulum until this many commands arrived')
+    parser.add_argument('--realtime-priority', type=int, default=0,
+                        help='SCHED_FIFO priority 1-99 of the emulator (a device keeps its own time)')
     args = parser.parse_args(argv)
+    try:
+        report = set_fifo_priority(args.realtime_priority)
+    except ValueError as exc:
+        parser.error(str(exc))
     master, slave = os.openpty()
     tty.setraw(slave)
     device = os.ttyname(slave)
@@ -117,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         link = pathlib.Path(args.link)
         link.unlink(missing_ok=True)
         link.symlink_to(device)
-    print(device, flush=True)
+    print(device, flush=True)  # the first line, always: callers read the device from it
+    if report.refused:
+        print(f'device_emulator: {report.message()}', file=sys.stderr)
     emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
                               x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after)
     try:

@@ -17,17 +17,18 @@ import dataclasses
 import threading
 
 import serial
-from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    REALTIME_PRIORITY,
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
     StatusPublisher,
     TorquePublisher,
     spin,
+    subscribe_raw,
 )
 
 from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, counts_to_volts
@@ -42,6 +43,7 @@ SPECS = [
     ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
     ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
     ParamSpec('encoder_counts_per_rev', 65536, 'arm encoder resolution', 1, 1 << 30),
+    REALTIME_PRIORITY,
 ]
 
 
@@ -72,8 +74,7 @@ class HwBridgeNode(Node):
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._status = StatusPublisher(self, 'hw_bridge', self.port.port)
-        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_command,
-                                 CONTRACT_QOS)
+        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
         self._running = True
         self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
         self._reader.start()  # wakes on incoming bytes: no polling timer competing for the CPU
@@ -89,10 +90,9 @@ class HwBridgeNode(Node):
         self._seq += 1
         self._applied_pub.publish(stamp, volts / self.settings.current.k_u)
 
-    def _on_command(self, msg: WrenchStamped) -> None:
+    def _on_command(self, stamp: int, torque: float) -> None:
         self._last_command_ns = self._now()
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self._send(msg.wrench.torque.z, stamp)
+        self._send(torque, stamp)
 
     def _read_loop(self) -> None:
         while self._running:

@@ -10,3 +10,4 @@ plant_sim:
     watchdog_periods: 50  # periods a command is held before the plant zeroes it [1 .. 100000]
     quantization: 0.0  # angle resolution of φ and θ [rad], 0 = off [0.0 .. 1.0]
     pendulum: attached  # attached: the Furuta pendulum; detached: the arm alone (identification, section 4.1), θ reported as 0 one of: attached, detached
+    realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]

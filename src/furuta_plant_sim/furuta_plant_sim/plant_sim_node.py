@@ -11,11 +11,13 @@ older than ``watchdog_periods`` periods is replaced by zero); publishes /furuta/
   state stamped with the node clock. Until the first command arrives the plant holds its initial
   state and republishes it, so the pendulum does not fall while the graph discovers itself. A
   period whose command had not arrived by the next tick is counted missed; the state->command
-  latency is measured per stamp.
+  latency is measured per stamp, and the tick interval (the timer's own jitter: a late tick
+  followed by an early one misses even a prompt command) is recorded too.
 * ``lockstep``: publishes /clock and advances one period only once the command carrying the
   current state's stamp has arrived; the other nodes run with use_sim_time.
 
-Statistics (missed periods, latency p50/p99, steps per second) go to /furuta/status.
+Statistics (missed periods, latency p50/p99, tick interval p1/p99, steps per second) go to
+/furuta/status.
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ import pathlib
 import time
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -32,19 +33,21 @@ from furuta_friction.config import read_yaml_section
 from furuta_friction.params import FrictionParams
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
+    REALTIME_PRIORITY,
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
     StatusPublisher,
     TorquePublisher,
     spin,
-    stamp_ns,
+    subscribe_raw,
 )
 
 from . import kernels
 from .arm import ArmEffects, ArmPlant
 from .model import FurutaParams
 from .plant import FurutaPlant, PlantEffects
+from .timing import LatencyHistogram
 
 SPECS = [
     ParamSpec('rate_hz', 1000.0, 'graph rate: control periods per second', 1.0, 20000.0),
@@ -58,6 +61,7 @@ SPECS = [
     ParamSpec('quantization', 0.0, 'angle resolution of φ and θ [rad], 0 = off', 0.0, 1.0),
     ParamSpec('pendulum', 'attached', 'attached: the Furuta pendulum; detached: the arm alone '
               '(identification, section 4.1), θ reported as 0', choices=('attached', 'detached')),
+    REALTIME_PRIORITY,
 ]
 
 
@@ -94,19 +98,24 @@ class PlantSimNode(Node):
         self._command_age = 0
         self._state_ns = 0
         self._sent: dict[int, float] = {}
-        self.latencies: list[float] = []
+        self.latencies = LatencyHistogram()
+        self.tick_intervals = LatencyHistogram()
+        self._last_tick: float | None = None
         self.periods = self.missed = 0
         self._started = time.monotonic()
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
         self._status = StatusPublisher(self, 'plant_sim', 'furuta_sim')
-        self.create_subscription(WrenchStamped, '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
+        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
         self.create_timer(1.0, self._publish_status)
         if self.lockstep:
             self.create_timer(0.2, self._republish_if_idle)  # the first states may be lost
         else:
             self.create_timer(self.period, self._tick)
+            if s['realtime_priority'] == 0:
+                self.get_logger().info('normal scheduling: under load some periods will be missed; '
+                                       'realtime_priority:=50 on the loop nodes for a real-time run')
         self._publish_state()
 
     def _now_ns(self) -> int:
@@ -129,17 +138,20 @@ class PlantSimNode(Node):
             self._publish_state()
         self._periods_seen = self.periods
 
-    def _on_command(self, msg: WrenchStamped) -> None:
-        ns = stamp_ns(msg.header)
+    def _on_command(self, ns: int, torque: float) -> None:
         sent = self._sent.pop(ns, None)
-        if sent is not None and len(self.latencies) < 1_000_000:
-            self.latencies.append(time.perf_counter() - sent)
-        self._command = (msg.wrench.torque.z, ns)
+        if sent is not None:
+            self.latencies.record(time.perf_counter() - sent)
+        self._command = (torque, ns)
         self._command_age = 0
         if self.lockstep and ns == self._state_ns:
             self._advance()
 
     def _tick(self) -> None:
+        now = time.perf_counter()
+        if self._last_tick is not None:
+            self.tick_intervals.record(now - self._last_tick)
+        self._last_tick = now
         if self._command[1] < 0:  # loop not closed yet: hold the initial state
             self._state_ns = self._now_ns()
             self._publish_state()
@@ -166,11 +178,13 @@ class PlantSimNode(Node):
 
     def statistics(self) -> dict[str, float]:
         """Missed-period share, latency percentiles [ms], steps per second."""
-        lat = np.array(self.latencies) * 1e3 if self.latencies else np.array([np.nan])
         elapsed = time.monotonic() - self._started
-        return {'periods': self.periods, 'missed_percent': 100.0 * self.missed / max(1, self.periods),
-                'latency_p50_ms': float(np.percentile(lat, 50)),
-                'latency_p99_ms': float(np.percentile(lat, 99)),
+        return {'periods': self.periods, 'missed': self.missed,
+                'missed_percent': 100.0 * self.missed / max(1, self.periods),
+                'latency_p50_ms': 1e3 * self.latencies.percentile(50),
+                'latency_p99_ms': 1e3 * self.latencies.percentile(99),
+                'tick_interval_p1_ms': 1e3 * self.tick_intervals.percentile(1),
+                'tick_interval_p99_ms': 1e3 * self.tick_intervals.percentile(99),
                 'steps_per_second': self.periods / elapsed if elapsed > 0 else 0.0}
 
     def _publish_status(self) -> None:
