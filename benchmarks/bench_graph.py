@@ -9,8 +9,10 @@
 2. lockstep: the same four processes with plant_sim publishing /clock; steps per second over the
    window, also for both settings.
 
-Each is run with the nodes' ``realtime_priority`` 0 (normal scheduling) and 50 (SCHED_FIFO;
-refused without privilege, and the nodes' logs say so), with the CPU load of every process.
+Real time is run with the nodes' ``realtime_priority`` 0 (normal scheduling) and 50 (SCHED_FIFO,
+the observer at 40: see :func:`run`; refused without privilege, and the nodes' logs say so);
+lockstep with normal scheduling only (the nodes ignore a priority there). Each line ends with the
+CPU load of every process.
 
 Run: ``. env.sh && python benchmarks/bench_graph.py [SECONDS] [RATE]``.
 """
@@ -48,6 +50,7 @@ def plant_status(node, seconds: float) -> dict[str, float]:
         for s in msg.status:
             if s.name == 'plant_sim':
                 latest.update({kv.key: float(kv.value) for kv in s.values})
+                latest['stamp_s'] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
     sub = node.create_subscription(DiagnosticArray, '/furuta/status', on_status, 10)
     deadline = time.monotonic() + seconds
@@ -59,17 +62,23 @@ def plant_status(node, seconds: float) -> dict[str, float]:
 
 def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
         priority: int) -> dict[str, float]:
-    """Start the graph in ``mode``, wait for the loop, measure for ``seconds``."""
+    """Start the graph in ``mode``, wait for the loop, measure for ``seconds``.
+
+    ``priority`` > 0 puts plant_sim, friction_estimator and controller at SCHED_FIFO ``priority``
+    and the observer 10 below: its estimate is not fed back here (``observed`` all false), so it
+    is off the state -> command path and should not take a core from a node on it.
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     logdir = tempfile.mkdtemp(prefix=f'bench_graph_{mode}_')
     sim_time = 'use_sim_time:=true' if mode == 'lockstep' else 'use_sim_time:=false'
     period = f'sample_time:={1.0 / rate}'
     rt = f'realtime_priority:={priority}'
+    rt_observer = f'realtime_priority:={max(0, priority - 10) if priority else 0}'
     procs = [start(env, logdir, 'furuta_plant_sim', 'plant_sim', f'clock_mode:={mode}',
                    f'rate_hz:={rate}', rt),
              # observer and estimator keep no time of their own: no /clock for them
-             start(env, logdir, 'furuta_controller', 'observer', period, rt),
+             start(env, logdir, 'furuta_controller', 'observer', period, rt_observer),
              start(env, logdir, 'furuta_friction', 'friction_estimator', period, rt),
              start(env, logdir, 'furuta_controller', 'controller', sim_time, period,
                    f'friction_sync:={sync}', rt)]
@@ -98,8 +107,11 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
     periods = after.get('periods', 0) - before.get('periods', 0)
     missed = after.get('missed', 0) - before.get('missed', 0)
     # over the measured window only: start-up (discovery, the first periods) is not counted
+    # periods between two status messages over their stamps' interval (plant_sim's wall clock)
+    interval = max(1e-9, after.get('stamp_s', 0.0) - before.get('stamp_s', 0.0))
     return {**after, 'theta_end': after.get('theta', float('nan')), 'window_periods': periods,
-            'window_rate_hz': periods / wall, 'window_missed_percent': 100.0 * missed / max(1, periods),
+            'window_rate_hz': periods / interval,
+            'window_missed_percent': 100.0 * missed / max(1, periods),
             'cpu': dict(zip(NODES, cpu, strict=True))}
 
 
@@ -138,13 +150,12 @@ def main() -> int:
                   f'{rt.get("tick_interval_p1_ms", float("nan")):.2f}/'
                   f'{rt.get("tick_interval_p99_ms", float("nan")):.2f} ms, '
                   f'θ at end {rt["theta_end"]:.3f} rad; CPU {cpu_line(rt)}', flush=True)
-    for priority in (0, 50):
-        for sync in ('same_stamp', 'latest'):
-            ls = run('lockstep', min(seconds, 20.0), rate, domain, sync, priority)
-            domain += 1
-            print(f'lockstep, 4 processes, realtime_priority {priority}, friction_sync {sync}: '
-                  f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 1500), '
-                  f'θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
+    for sync in ('same_stamp', 'latest'):  # normal scheduling: the nodes ignore a priority here
+        ls = run('lockstep', min(seconds, 20.0), rate, domain, sync, 0)
+        domain += 1
+        print(f'lockstep, 4 processes, friction_sync {sync}: '
+              f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 1500), '
+              f'θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
     print(f'goals: 1 kHz with <= 0.1 % missed and p99 <= 1 ms; machine: {os.cpu_count()} cores')
     return 0
 

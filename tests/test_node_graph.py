@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import signal
 import time
 
 import pytest
@@ -143,6 +144,13 @@ def test_realtime_priority_schedules_the_node_process_and_is_read_only(
         refused = graph.param('set', '/friction_estimator', 'realtime_priority', '20')
         assert refused.returncode == 1 and 'read-only' in refused.stderr, refused.stderr
         assert graph.param('get', '/friction_estimator', 'realtime_priority').stdout.strip() == '10'
+        # lockstep runs as fast as it can: a priority there would starve the machine; ignored
+        plant = graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep',
+                            'realtime_priority:=10')
+        assert graph.param('get', '/plant_sim', 'realtime_priority').stdout.strip() == '10'
+        assert 'realtime_priority = 10 ignored' in (tmp_path / 'plant_sim.log').read_text()
+        assert {os.sched_getscheduler(int(t)) for t in os.listdir(f'/proc/{plant.pid}/task')} \
+            == {os.SCHED_OTHER}
 
 
 def test_hw_bridge_end_to_end_with_the_emulated_device(
@@ -192,7 +200,16 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert spin_until(monitor, lambda: bool(applied) and applied[-1] == 0.0, 5)
         assert spin_until(monitor, lambda: bool(status) and
                           int(status[-1][2]['frames_ok']) > 1000, 10)
-
+        # the device goes away: the bridge keeps running and says so (it used to die on the
+        # next write with a traceback)
+        os.killpg(emulator.pid, signal.SIGKILL)
+        emulator.wait(timeout=10)
+        pub.publish(torque_message(0, 0.1))
+        assert spin_until(monitor, lambda: bool(status) and
+                          'serial line lost' in status[-1][1], 10), graph.logs()
+        bridge = graph.procs[-1]
+        assert bridge.poll() is None, graph.logs()
+    assert 'Traceback' not in (tmp_path / 'hw_bridge.log').read_text()
 
 
 @pytest.mark.realtime

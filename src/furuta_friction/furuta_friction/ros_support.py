@@ -252,8 +252,21 @@ REALTIME_PRIORITY = ParamSpec(
 
 
 def apply_realtime_priority(node: Node) -> None:
-    """Schedule the node's process as its ``realtime_priority`` says; log what the OS did."""
-    report = realtime.set_fifo_priority(node.get_parameter(REALTIME_PRIORITY.name).value)
+    """Schedule the node's process as its ``realtime_priority`` says; log what the OS did.
+
+    Not in lockstep (a node on ``use_sim_time``, or one whose ``lockstep`` attribute is true):
+    there the loop runs as fast as it can, and at SCHED_FIFO it would take the whole machine
+    from everything unprivileged beside it (a recorder, the test): measured, a lockstep graph at
+    priority 50 left the benchmark's own monitor no time to read a status message in 20 s.
+    """
+    priority = node.get_parameter(REALTIME_PRIORITY.name).value
+    lockstep = getattr(node, 'lockstep', False) or (
+        node.has_parameter('use_sim_time') and node.get_parameter('use_sim_time').value)
+    if priority and lockstep:
+        node.get_logger().warning(f'realtime_priority = {priority} ignored: lockstep runs as fast '
+                                  'as it can and needs no real-time scheduling')
+        return
+    report = realtime.set_fifo_priority(priority)
     if report.refused:
         node.get_logger().warning(report.message())
     elif report.priority:

@@ -84,9 +84,20 @@ class HwBridgeNode(Node):
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def _write(self, frame: CommandFrame) -> bool:
+        """One frame to the device; a lost line is a fault on the status, not a crash."""
+        try:
+            self.port.write(frame.encode())
+        except (serial.SerialException, OSError):
+            if 'serial line lost' not in self._faults:
+                self._faults.append('serial line lost')
+            return False
+        return True
+
     def _send(self, torque: float, stamp: int) -> None:
         counts, volts = self.settings.current.torque_to_command(torque)
-        self.port.write(CommandFrame(self._seq, counts, FLAG_ENABLE).encode())
+        if not self._write(CommandFrame(self._seq, counts, FLAG_ENABLE)):
+            return
         self._seq += 1
         self._applied_pub.publish(stamp, volts / self.settings.current.k_u)
 
@@ -144,7 +155,7 @@ class HwBridgeNode(Node):
         self._running = False
         try:
             # zero straight to the line: publishing is no longer possible during shutdown
-            self.port.write(CommandFrame(self._seq, 0, FLAG_ENABLE).encode())
+            self._write(CommandFrame(self._seq, 0, FLAG_ENABLE))
             self._reader.join(timeout=1.0)
             self.port.close()
         finally:
