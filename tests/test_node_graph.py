@@ -212,15 +212,16 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
     assert 'Traceback' not in (tmp_path / 'hw_bridge.log').read_text()
 
 
-@pytest.mark.realtime
 def test_closed_loop_through_hw_bridge_and_the_emulated_device(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """The closed loop on the device path: the pendulum stays up for 5 s.
 
     device_emulator (the plant behind a pty, 500 Hz, released when the commands come) +
-    hw_bridge + observer + friction_estimator (LuGre) + controller, real time. Five processes on
-    a 2-core machine at 500 Hz: it held in 4 of 5 runs here, so it is not in the default run
-    (``python -m pytest -m realtime tests/test_node_graph.py``).
+    hw_bridge + observer + friction_estimator (LuGre) + controller, real time, at SCHED_FIFO 50
+    where the machine allows it. It held in 4 of 5 runs until the emulator loaded its plant
+    kernel at start: numba's first call (0.3 s) used to come at the release, and the emulator
+    then ran the missed periods back to back on a stale command. Since then: 10 of 10 here, with
+    and without real-time priority, |θ| never above its initial 0.1 rad.
     """
     thetas: list[tuple[float, float]] = []
     monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
@@ -241,5 +242,5 @@ def test_closed_loop_through_hw_bridge_and_the_emulated_device(
         assert spin_until(monitor, lambda: thetas[-1][0] - thetas[100][0] > 6.0, 30), graph.logs()
     late = [abs(th) for t, th in thetas if t > thetas[100][0] + 1.0]
     print(f'hw loop: max |theta| {max(late):.3f}, last second {max(late[-500:]):.3f}')
-    assert late and max(late) < 0.5, (max(late), graph.logs())  # never fell
-    assert max(late[-500:]) < 0.1  # and is held near upright at the end
+    assert late and max(late) < 0.2, (max(late), graph.logs())  # never beyond 2x its start
+    assert max(late[-500:]) < 0.05  # and is held near upright at the end (0.002-0.016 seen)

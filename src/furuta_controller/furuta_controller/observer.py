@@ -76,3 +76,8 @@ class HighGainObserver:
         """Advance x̂ one period with this sample's angles and control torque (no compensation)."""
         high_gain_observer_advance(self.x_hat, float(phi), float(theta), float(control), self.H,
                                    self._dv, self.sample_time)
+
+
+def load_kernels() -> None:
+    """Update a throwaway observer once: numba's first call in a process took 0.12 s here."""
+    HighGainObserver(FurutaParams(), 1e-3).update(0.0, 0.1, 0.0)

@@ -25,7 +25,7 @@ from furuta_friction.ros_support import (
 )
 from furuta_plant_sim.model import FurutaParams
 
-from .observer import HighGainObserver, high_gain_matrix
+from .observer import HighGainObserver, high_gain_matrix, load_kernels
 
 SPECS = [
     ParamSpec('sample_time', 1e-3, 'observer period T [s] (the graph period)', 1e-5, 1.0),
@@ -58,6 +58,7 @@ class ObserverNode(Node):
     def __init__(self) -> None:
         super().__init__('observer')
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
+        load_kernels()  # numba's first call (0.12 s) before the first state, not on it
         self._observer: HighGainObserver | None = None
         self._previous: tuple[float, float] | None = None
         self._torque = 0.0

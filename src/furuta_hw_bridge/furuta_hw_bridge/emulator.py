@@ -26,7 +26,7 @@ import tty
 from furuta_friction.params import FrictionParams
 from furuta_friction.realtime import set_fifo_priority
 from furuta_plant_sim.model import FurutaParams
-from furuta_plant_sim.plant import FurutaPlant
+from furuta_plant_sim.plant import FurutaPlant, load_kernels
 
 from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, volts_to_counts
 from .scaling import DeviceScaling
@@ -45,6 +45,7 @@ class DeviceEmulator:
         self.commands_received = 0
         self.scaling = scaling or DeviceScaling()
         self.plant = FurutaPlant(FurutaParams(k_u=self.scaling.k_u), FrictionParams(), x0=x0)
+        load_kernels()  # before the first period: its 0.3 s stall would come at the release
         self.parser = FrameParser()
         self.counts = 0
         self.last_command = -math.inf

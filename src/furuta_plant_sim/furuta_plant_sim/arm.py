@@ -246,3 +246,8 @@ def triangle_torque(amplitude_nm: float, period_s: float, cycles: int, dt: float
 def ramp_to(level_nm: float, duration_s: float, dt: float) -> np.ndarray:
     """A ramp from 0 to ``level_nm`` over ``duration_s`` (4.2.3) [Nm]."""
     return np.linspace(0.0, level_nm, int(round(duration_s / dt)))
+
+
+def load_kernels() -> None:
+    """Advance a throwaway arm once (numba's first call in a process; see plant.load_kernels)."""
+    ArmPlant(FrictionParams()).advance(0.0, 1e-3)

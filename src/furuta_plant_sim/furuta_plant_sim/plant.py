@@ -158,3 +158,14 @@ class FurutaPlant:
                                      self._dv, self._fv, self._ev, self._work)
         self.t += dt
         return n
+
+
+def load_kernels() -> None:
+    """Advance a throwaway plant once, so a node does not pay numba's first call on the loop.
+
+    numba loads even a cached kernel on its first call in a process: 0.30 s for the plant kernel
+    (measured in a fresh interpreter; the second call takes 10 µs). The device emulator paid it
+    at the release of the pendulum, stalled 0.3 s, then ran the missed periods back to back with
+    a stale command, which is how the closed loop through hw_bridge lost the pendulum.
+    """
+    FurutaPlant(FurutaParams(), FrictionParams(), x0=(0.0, 0.0, 0.1, 0.0)).advance(0.0, 1e-3)

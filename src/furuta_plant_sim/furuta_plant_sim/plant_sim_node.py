@@ -45,8 +45,10 @@ from furuta_friction.ros_support import (
 
 from . import kernels
 from .arm import ArmEffects, ArmPlant
+from .arm import load_kernels as load_arm_kernels
 from .model import FurutaParams
 from .plant import FurutaPlant, PlantEffects
+from .plant import load_kernels as load_plant_kernels
 from .timing import LatencyHistogram
 
 SPECS = [
@@ -86,6 +88,8 @@ class PlantSimNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         s = self.settings.current
         self.period = 1.0 / s['rate_hz']
+        # numba's first call in a process (0.3 s) at start, not on the first period of the loop
+        (load_arm_kernels if s['pendulum'] == 'detached' else load_plant_kernels)()
         if s['pendulum'] == 'detached':
             self.plant = ArmPlant(s['friction'], J_arm=s['plant'].J, effects=s['arm_effects'],
                                   x0=tuple(s['initial_state'][:2]))
