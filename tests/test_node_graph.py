@@ -200,6 +200,12 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert spin_until(monitor, lambda: bool(applied) and applied[-1] == 0.0, 5)
         assert spin_until(monitor, lambda: bool(status) and
                           int(status[-1][2]['frames_ok']) > 1000, 10)
+        # a latched fault (a start-up gap in the frames, say) clears on request while frames flow
+        clear = monitor.create_client(Trigger, '/hw_bridge/clear_fault')
+        assert clear.wait_for_service(timeout_sec=30)
+        future = clear.call_async(Trigger.Request())
+        assert spin_until(monitor, future.done, 30) and future.result().success
+        assert spin_until(monitor, lambda: status[-1][0] == DiagnosticStatus.OK, 5), status[-1]
         # the device goes away: the bridge keeps running and says so (it used to die on the
         # next write with a traceback)
         os.killpg(emulator.pid, signal.SIGKILL)

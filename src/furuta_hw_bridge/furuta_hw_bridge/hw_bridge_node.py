@@ -6,9 +6,9 @@ counts, θ potentiometer 360° / top / automatic, analog velocities) and publish
 ±u_max volts, and publishes /furuta/applied_torque (what the clamped voltage asks of the motor).
 Watchdogs on both sides: the device zeroes its output when commands stop; the bridge sends zero
 when /furuta/arm_torque stops for ``watchdog_ms`` and reports a fault on /furuta/status when
-sensor frames stop. Frames with a bad CRC are counted and dropped; of several frames read at once
-only the newest is published (the rest are counted as skipped), so a backlog cannot turn into a
-standing delay.
+sensor frames stop or the line is lost, latched until ``~/clear_fault``. Frames with a bad CRC
+are counted and dropped; of several frames read at once only the newest is published (the rest
+are counted as skipped), so a backlog cannot turn into a standing delay.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import threading
 
 import serial
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
@@ -80,6 +81,13 @@ class HwBridgeNode(Node):
         self._reader.start()  # wakes on incoming bytes: no polling timer competing for the CPU
         self.create_timer(values['watchdog_ms'] / 1e3 / 2, self._watchdog)
         self.create_timer(0.5, self._publish_status)
+        self.create_service(Trigger, '~/clear_fault', self._on_clear)
+
+    def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Forget the latched faults; one still true comes back at the next watchdog check."""
+        cleared, self._faults = self._faults, []
+        response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
+        return response
 
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
