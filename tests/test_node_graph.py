@@ -218,6 +218,27 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
     assert 'Traceback' not in (tmp_path / 'hw_bridge.log').read_text()
 
 
+def test_hw_bridge_reports_a_device_that_never_sends(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """A silent device (a pty nobody writes to): the frame watchdog trips from its first check.
+
+    Before, with no frame ever received, the bridge checked nothing and reported OK.
+    """
+    status: list[tuple[int, str]] = []
+    monitor.create_subscription(DiagnosticArray, '/furuta/status', lambda m: status.extend(
+        (s.level, s.message) for s in m.status if s.name == 'hw_bridge'), 100)
+    master, slave = os.openpty()
+    try:
+        with Graph(ros_env, tmp_path) as graph:
+            graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={os.ttyname(slave)}')
+            assert spin_until(monitor, lambda: bool(status) and 'no sensor frames' in status[-1][1],
+                              60), (status, graph.logs())
+            assert status[-1][0] == DiagnosticStatus.ERROR
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
 def test_closed_loop_through_hw_bridge_and_the_emulated_device(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """The closed loop on the device path: the pendulum stays up for 5 s.

@@ -35,6 +35,10 @@ def add_play_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--clock', action='store_true', help='publish /clock with the log time')
     parser.add_argument('--wait', type=float, default=0.0, metavar='S',
                         help='wait up to S seconds for a subscriber on every topic before playing')
+    parser.add_argument('--settle', type=float, default=0.5, metavar='S',
+                        help='with --wait, S seconds more once subscribers matched, before the '
+                             'first message: the reader side of a match completes after the '
+                             "writer's, and what is sent in between is dropped (default 0.5)")
 
 
 def describe(path: str) -> tuple[list[str], bool]:

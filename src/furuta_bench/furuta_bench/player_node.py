@@ -48,6 +48,9 @@ def play(args: argparse.Namespace) -> int:
     if not args.rate > 0:
         print(f'furuta bag play: --rate = {args.rate!r}: must be > 0', file=sys.stderr)
         return 1
+    if not args.settle >= 0:
+        print(f'furuta bag play: --settle = {args.settle!r}: must be >= 0', file=sys.stderr)
+        return 1
     try:
         bag = read_bag(args.bag)
     except BagError as exc:
@@ -71,6 +74,10 @@ def play(args: argparse.Namespace) -> int:
         deadline = time.monotonic() + args.wait
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
             time.sleep(0.05)
+        if args.wait > 0 and args.settle > 0:
+            # the writer sees a new reader before that reader accepts its data: a recorder
+            # lost the first /furuta/cycle marker this way (1 run in about 20)
+            time.sleep(args.settle)
         late_max = 0.0
         if len(stamps):
             wall0, t0 = time.monotonic(), int(stamps[0])

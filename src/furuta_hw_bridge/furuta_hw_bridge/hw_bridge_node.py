@@ -72,6 +72,7 @@ class HwBridgeNode(Node):
         self._last_frame_ns = self._last_command_ns = None
         self._device_flags = 0
         self._faults: list[str] = []
+        self._watchdog_armed = False
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._status = StatusPublisher(self, 'hw_bridge', self.port.port)
@@ -144,6 +145,12 @@ class HwBridgeNode(Node):
 
     def _watchdog(self) -> None:
         now = self._now()
+        if not self._watchdog_armed:
+            # the frame watchdog counts from its first check: a gap while the node was still
+            # starting is not the device's, and a device that never sends a frame trips it too
+            # (before, with no frame ever, nothing was checked)
+            self._watchdog_armed = True
+            self._last_frame_ns = now
         if self._last_command_ns is not None and now - self._last_command_ns > self.watchdog_ns:
             self._send(0.0, now)  # the controller went quiet: no torque
         if self._last_frame_ns is not None and now - self._last_frame_ns > self.watchdog_ns:
