@@ -35,7 +35,6 @@ from rclpy.node import Node
 from furuta_controller.references import Reference
 from furuta_friction.ros_support import (
     CONTRACT_QOS,
-    SAMPLE_QOS,
     ParamSpec,
     StatePublisher,
     TorquePublisher,
@@ -107,10 +106,12 @@ class BenchNode(Node):
                  *CONTRACT])
         self._ready = False
         self._last_t = 0
+        self._window_start = 0  # stamp of the open window's START [ns]
         self._finished = False
-        # every state: the windows are counted in them (depth 10 lost one now and then in lockstep,
-        # and an END one state late made a 1.501 s window)
-        subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, SAMPLE_QOS)
+        # the newest states, not every one: the reference must keep up with a lockstep loop (a
+        # 1000-deep queue let it fall behind and the arm followed a late step); a lost state
+        # cannot stretch a window, since END is stamped START + duration_s
+        subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, CONTRACT_QOS)
         self.get_logger().info(f'bench: {len(plan)} windows of {values["duration_s"]} s')
 
     def _on_state(self, t: int, x: tuple[float, float, float, float]) -> None:
@@ -136,10 +137,15 @@ class BenchNode(Node):
         for event, run in action.markers:
             m = CycleMarker(event=event, cycle=run.cycle, scheme=run.scheme, repeat=run.repeat,
                             duration_s=self.sequencer.duration_ns * 1e-9)
-            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 1_000_000_000)
+            if event == 0:
+                self._window_start = t
+            # the window is exactly [START, START + duration): END comes at the first state at or
+            # after that, stamped with it, however many states were not seen
+            stamp = t if event == 0 else self._window_start + self.sequencer.duration_ns
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
             self._cycle.publish(m)
             self.get_logger().info(f'{"START" if event == 0 else "END"} {run.cycle}/{run.scheme} '
-                                   f'repeat {run.repeat} at {t * 1e-9:.3f} s')
+                                   f'repeat {run.repeat} at {stamp * 1e-9:.3f} s')
         if switch_to is not None:
             self._switch(switch_to)
         if action.done and not self._finished:
