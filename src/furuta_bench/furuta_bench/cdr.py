@@ -13,13 +13,15 @@ its bytes and the NUL.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
-ENCAPSULATION = b'\x00\x01\x00\x00'
-
-
-def _align(offset: int, size: int) -> int:
-    return (offset + size - 1) // size * size
+# one alignment rule and one string reader for both codecs: this one (columns of messages) and
+# the loop nodes' per-message one
+from furuta_friction.wire import CDR_LE as ENCAPSULATION
+from furuta_friction.wire import align as _align
+from furuta_friction.wire import payload_align, read_string
 
 
 def _string_field(name: str, text: str, offset: int) -> tuple[list[tuple[str, str, int]], int]:
@@ -116,30 +118,23 @@ def decode_records(blob: bytes | np.ndarray, dtype: np.ndarray | np.dtype) -> np
     return np.frombuffer(blob, dtype=dtype)
 
 
-def _read_string(body: bytes, pos: int) -> tuple[str, int]:
-    pos = _align(pos, 4)
-    (n,) = np.frombuffer(body, '<u4', 1, pos)
-    return body[pos + 4:pos + 3 + int(n)].decode(errors='replace'), pos + 4 + int(n)
-
-
 def decode_cycle_marker(payload: bytes) -> dict:
     """Fields of one furuta_interfaces/msg/CycleMarker (few per run: a plain parse).
 
     Returns ``stamp_ns``, ``event``, ``cycle``, ``scheme``, ``repeat`` and ``duration_s``; raises
     ValueError for a payload that is not one.
     """
-    body = bytes(payload[4:])
+    payload = bytes(payload)
     try:
-        sec, nanosec = (int(v) for v in np.frombuffer(body, '<i4', 2, 0))
-        _, pos = _read_string(body, 8)
-        event = body[pos]
-        cycle, pos = _read_string(body, pos + 1)
-        scheme, pos = _read_string(body, pos)
-        pos = _align(pos, 4)
-        repeat = int(np.frombuffer(body, '<u4', 1, pos)[0])
-        pos = _align(pos + 4, 8)
-        duration = float(np.frombuffer(body, '<f8', 1, pos)[0])
-    except (ValueError, IndexError) as exc:
+        sec, nanosec = struct.unpack_from('<iI', payload, 4)
+        _, pos = read_string('CycleMarker', payload, 12)  # frame_id
+        event = payload[pos]
+        cycle, pos = read_string('CycleMarker', payload, pos + 1)
+        scheme, pos = read_string('CycleMarker', payload, pos)
+        pos = payload_align(pos, 4)
+        (repeat,) = struct.unpack_from('<I', payload, pos)
+        (duration,) = struct.unpack_from('<d', payload, payload_align(pos + 4, 8))
+    except (ValueError, IndexError, struct.error) as exc:
         raise ValueError(f'not a CycleMarker payload ({len(payload)} bytes): {exc}') from exc
-    return {'stamp_ns': sec * 1_000_000_000 + (nanosec & 0xFFFFFFFF), 'event': int(event),
+    return {'stamp_ns': sec * 1_000_000_000 + nanosec, 'event': int(event),
             'cycle': cycle, 'scheme': scheme, 'repeat': repeat, 'duration_s': duration}

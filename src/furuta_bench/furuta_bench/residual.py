@@ -42,7 +42,7 @@ from scipy import signal
 
 from furuta_friction import lugre
 from furuta_friction._jit import njit
-from furuta_friction.identify import savgol_window
+from furuta_friction.identify import savgol_window, scaled_least_squares
 
 from .dataio import DataError, Run
 
@@ -355,23 +355,6 @@ def _stack(segs: list[Segment], added: list[Added]) -> tuple[np.ndarray, np.ndar
     return (np.vstack([p[0] for p in parts]), np.concatenate([s.y for s in segs]), parts[0][1])
 
 
-def _lstsq(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    if X.shape[1] == 0:
-        return np.zeros(0), np.zeros(0)
-    scale = np.linalg.norm(X, axis=0)
-    scale[scale == 0] = 1.0
-    theta, *_ = np.linalg.lstsq(X / scale, y, rcond=None)
-    theta = theta / scale
-    r = y - X @ theta
-    dof = max(len(y) - X.shape[1], 1)
-    try:
-        cov = np.linalg.pinv((X / scale).T @ (X / scale)) / np.outer(scale, scale) * float(r @ r / dof)
-        std = np.sqrt(np.clip(np.diag(cov), 0, None))
-    except np.linalg.LinAlgError:
-        std = np.full(X.shape[1], math.nan)
-    return theta, std
-
-
 def _new_direction(X_base: np.ndarray, cols: np.ndarray) -> float:
     """Fraction of the candidate's columns not already spanned by the model (0: collinear)."""
     if X_base.shape[1] == 0:
@@ -420,12 +403,12 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
     steps: list[Step] = []
     X_f, y_f, _ = _stack(fit, added)
     X_v, y_v, _ = _stack(validation, added)
-    theta, _ = _lstsq(X_f, y_f)
+    theta, _ = scaled_least_squares(X_f, y_f)
     mse_start = float(np.mean((y_v - X_v @ theta) ** 2))
     mse_now = mse_start
     while len(added) < max_effects:
         X_f, y_f, _ = _stack(fit, added)
-        theta, _ = _lstsq(X_f, y_f)
+        theta, _ = scaled_least_squares(X_f, y_f)
         r_fit = y_f - X_f @ theta
         X_v, y_v, _ = _stack(validation, added)
         r_val = y_v - X_v @ theta
@@ -444,7 +427,7 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                 k_new = Xc.shape[1] - X_f.shape[1]
                 if _new_direction(X_f, Xc[:, X_f.shape[1]:]) < 1e-3:
                     continue
-                th_c, _ = _lstsq(Xc, yc)
+                th_c, _ = scaled_least_squares(Xc, yc)
                 mse_fit = float(np.mean((yc - Xc @ th_c) ** 2))
                 if best is None or mse_fit < best[0]:
                     best = (mse_fit, p, th_c, k_new)
@@ -486,11 +469,11 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
 def _report(fit: list[Segment], validation: list[Segment], added: list[Added], steps: list[Step],
             mse_start: float) -> dict:
     X_f, y_f, names = _stack(fit, added)
-    theta, std = _lstsq(X_f, y_f)
+    theta, std = scaled_least_squares(X_f, y_f)
     X_v, y_v, _ = _stack(validation, added)
     r_after = y_v - X_v @ theta
     X_f0, y_f0, names0 = _stack(fit, [])
-    theta0, std0 = _lstsq(X_f0, y_f0)
+    theta0, std0 = scaled_least_squares(X_f0, y_f0)
     X_v0, _, _ = _stack(validation, [])
     r_before = y_v - X_v0 @ theta0
     coefs = dict(zip(names, theta.tolist(), strict=True))

@@ -291,14 +291,33 @@ def filtered_derivatives(t: np.ndarray, q: np.ndarray, *, cutoff_hz: float,
     return qf, qd, np.gradient(qd, t)
 
 
-def least_squares_fit(X: np.ndarray, y: np.ndarray, names: tuple[str, ...]) -> InverseModelFit:
-    """Ordinary least squares with the usual standard errors σ̂² (XᵀX)⁻¹."""
-    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+def scaled_least_squares(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ordinary least squares on unit-norm columns: (θ, standard errors from σ̂² (XᵀX)⁻¹).
+
+    Columns are scaled to unit norm first (regressors differ by orders of magnitude); a
+    collinear set gets the pseudo-inverse's errors instead of failing; no columns, empty results.
+    """
+    if X.shape[1] == 0:
+        return np.zeros(0), np.zeros(0)
+    scale = np.linalg.norm(X, axis=0)
+    scale[scale == 0] = 1.0
+    theta, *_ = np.linalg.lstsq(X / scale, y, rcond=None)
+    theta = theta / scale
     r = y - X @ theta
     dof = max(len(y) - X.shape[1], 1)
-    cov = np.linalg.inv(X.T @ X) * float(r @ r / dof)
-    return InverseModelFit(names, theta, np.sqrt(np.diag(cov)), float(np.linalg.norm(r) /
-                                                                      np.linalg.norm(y)), r)
+    try:
+        cov = np.linalg.pinv((X / scale).T @ (X / scale)) / np.outer(scale, scale) * float(r @ r / dof)
+        std = np.sqrt(np.clip(np.diag(cov), 0, None))
+    except np.linalg.LinAlgError:
+        std = np.full(X.shape[1], math.nan)
+    return theta, std
+
+
+def least_squares_fit(X: np.ndarray, y: np.ndarray, names: tuple[str, ...]) -> InverseModelFit:
+    """Ordinary least squares with the usual standard errors σ̂² (XᵀX)⁻¹."""
+    theta, std = scaled_least_squares(X, y)
+    r = y - X @ theta
+    return InverseModelFit(names, theta, std, float(np.linalg.norm(r) / np.linalg.norm(y)), r)
 
 
 def idim_ls(t: np.ndarray, q: np.ndarray, force: np.ndarray, *,

@@ -145,17 +145,11 @@ def set_stamp(header: Any, ns: int) -> None:
     header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
-def fill_state(msg: FurutaState, ns: int, x: Sequence[float]) -> FurutaState:
-    """Write stamp ``ns`` and state (φ, φ̇, θ, θ̇) into ``msg``; returns it."""
-    set_stamp(msg.header, ns)
-    msg.phi, msg.phi_dot, msg.theta, msg.theta_dot = (float(x[0]), float(x[1]), float(x[2]),
-                                                      float(x[3]))
-    return msg
-
-
 def state_message(ns: int, x: Sequence[float]) -> FurutaState:
     """FurutaState with stamp ``ns`` and state (φ, φ̇, θ, θ̇)."""
-    return fill_state(FurutaState(), ns, x)
+    msg = FurutaState(phi=float(x[0]), phi_dot=float(x[1]), theta=float(x[2]), theta_dot=float(x[3]))
+    set_stamp(msg.header, ns)
+    return msg
 
 
 def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
@@ -163,16 +157,12 @@ def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
     return (msg.phi, msg.phi_dot, msg.theta, msg.theta_dot)
 
 
-def fill_torque(msg: WrenchStamped, ns: int, torque: float) -> WrenchStamped:
-    """Write stamp ``ns`` and a torque about the motor axis (wrench.torque.z) [Nm] into ``msg``."""
+def torque_message(ns: int, torque: float) -> WrenchStamped:
+    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
+    msg = WrenchStamped()
     set_stamp(msg.header, ns)
     msg.wrench.torque.z = float(torque)
     return msg
-
-
-def torque_message(ns: int, torque: float) -> WrenchStamped:
-    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
-    return fill_torque(WrenchStamped(), ns, torque)
 
 
 class StatePublisher:

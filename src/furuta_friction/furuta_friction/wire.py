@@ -31,26 +31,39 @@ class WireError(ValueError):
     """A payload that is not the message it was taken for."""
 
 
-def _pad8(offset: int) -> int:
-    """``offset`` (from the start of the payload) rounded up so the body offset is 8-aligned."""
-    return 4 + ((offset - 4 + 7) & ~7)
+def align(offset: int, size: int) -> int:
+    """``offset`` rounded up to a multiple of ``size``: CDR alignment, counted from the body.
+
+    The body starts after the 4-byte encapsulation header; :func:`payload_align` does the same
+    for offsets counted from the start of the payload.
+    """
+    return (offset + size - 1) // size * size
 
 
-def _string(text: str) -> bytes:
-    raw = text.encode()
-    return _U32.pack(len(raw) + 1) + raw + b'\x00'
+def payload_align(offset: int, size: int) -> int:
+    """A payload offset (counted from the encapsulation header) aligned as :func:`align` says."""
+    return 4 + align(offset - 4, size)
 
 
-def _encode(ns: int, frame_id: str, middle: bytes, doubles: tuple[float, ...]) -> bytes:
+def _encode(ns: int, strings: tuple[str, ...], doubles: tuple[float, ...]) -> bytes:
+    """Header stamp, then each string (the first is frame_id), then the float64 fields."""
     sec, nanosec = divmod(int(ns), 1_000_000_000)
-    body = CDR_LE + struct.pack('<iI', sec, nanosec) + _string(frame_id) + middle
-    body += b'\x00' * (_pad8(len(body)) - len(body))
-    return body + struct.pack(f'<{len(doubles)}d', *doubles)
+    body = bytearray(CDR_LE + struct.pack('<iI', sec, nanosec))
+    for text in strings:
+        body += bytes(payload_align(len(body), 4) - len(body))
+        raw = text.encode()
+        body += _U32.pack(len(raw) + 1) + raw + b'\x00'
+    body += bytes(payload_align(len(body), 8) - len(body))
+    return bytes(body) + struct.pack(f'<{len(doubles)}d', *doubles)
 
 
-def _read_string(name: str, payload: bytes, offset: int) -> tuple[str, int]:
-    """A CDR string at ``offset`` (its length aligned to 4); returns it and the offset after."""
-    offset = 4 + ((offset - 4 + 3) & ~3)
+def read_string(name: str, payload: bytes, offset: int) -> tuple[str, int]:
+    """The CDR string at payload ``offset`` (its length aligned to 4) and the offset after it.
+
+    ``name`` (the message type) starts the :class:`WireError` raised for a string that does not
+    fit the payload.
+    """
+    offset = payload_align(offset, 4)
     if offset + 4 > len(payload):
         raise WireError(f'{name}: payload of {len(payload)} bytes ends inside a string length')
     (n,) = _U32.unpack_from(payload, offset)
@@ -67,11 +80,11 @@ def _decode(name: str, payload: bytes, n_doubles: int, with_model: bool
         raise WireError(f'{name}: not a little-endian CDR payload (first bytes '
                         f'{bytes(payload[:4])!r}, {len(payload)} bytes)')
     sec, nanosec, _ = _HEAD.unpack_from(payload, 4)
-    frame_id, offset = _read_string(name, payload, 12)
+    frame_id, offset = read_string(name, payload, 12)
     model = ''
     if with_model:
-        model, offset = _read_string(name, payload, offset)
-    offset = _pad8(offset)
+        model, offset = read_string(name, payload, offset)
+    offset = payload_align(offset, 8)
     if offset + 8 * n_doubles > len(payload):
         raise WireError(f'{name}: payload of {len(payload)} bytes is too short for its '
                         f'{n_doubles} float64 fields')
@@ -81,7 +94,7 @@ def _decode(name: str, payload: bytes, n_doubles: int, with_model: bool
 
 def encode_state(ns: int, x: tuple[float, float, float, float], frame_id: str = '') -> bytes:
     """FurutaState stamped ``ns`` [ns] with (φ, φ̇, θ, θ̇) [rad, rad/s]."""
-    return _encode(ns, frame_id, b'', (float(x[0]), float(x[1]), float(x[2]), float(x[3])))
+    return _encode(ns, (frame_id,), (float(x[0]), float(x[1]), float(x[2]), float(x[3])))
 
 
 def decode_state(payload: bytes) -> tuple[int, tuple[float, float, float, float]]:
@@ -92,7 +105,7 @@ def decode_state(payload: bytes) -> tuple[int, tuple[float, float, float, float]
 
 def encode_torque(ns: int, torque_nm: float, frame_id: str = '') -> bytes:
     """WrenchStamped stamped ``ns`` carrying ``torque_nm`` about the motor axis (torque.z)."""
-    return _encode(ns, frame_id, b'', (0.0, 0.0, 0.0, 0.0, 0.0, float(torque_nm)))
+    return _encode(ns, (frame_id,), (0.0, 0.0, 0.0, 0.0, 0.0, float(torque_nm)))
 
 
 def decode_torque(payload: bytes) -> tuple[int, float]:
@@ -104,10 +117,7 @@ def decode_torque(payload: bytes) -> tuple[int, float]:
 def encode_friction(ns: int, model: str, torque_nm: float, z_nm: float, velocity_used: float,
                     frame_id: str = '') -> bytes:
     """FrictionEstimate stamped ``ns`` (the state it was computed from)."""
-    sec_nsec_len = 4 + 8 + 4 + len(frame_id.encode()) + 1  # where the model string starts
-    pad = b'\x00' * ((4 - (sec_nsec_len - 4) % 4) % 4)
-    return _encode(ns, frame_id, pad + _string(model),
-                   (float(torque_nm), float(z_nm), float(velocity_used)))
+    return _encode(ns, (frame_id, model), (float(torque_nm), float(z_nm), float(velocity_used)))
 
 
 def decode_friction(payload: bytes) -> tuple[int, str, float, float, float]:

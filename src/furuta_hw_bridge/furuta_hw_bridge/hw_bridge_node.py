@@ -153,7 +153,7 @@ class HwBridgeNode(Node):
             self._last_frame_ns = now
         if self._last_command_ns is not None and now - self._last_command_ns > self.watchdog_ns:
             self._send(0.0, now)  # the controller went quiet: no torque
-        if self._last_frame_ns is not None and now - self._last_frame_ns > self.watchdog_ns:
+        if now - self._last_frame_ns > self.watchdog_ns:  # set when the watchdog armed
             if 'no sensor frames' not in self._faults:
                 self._faults.append('no sensor frames')
 

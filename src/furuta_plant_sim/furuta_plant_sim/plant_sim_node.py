@@ -88,12 +88,14 @@ class PlantSimNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         s = self.settings.current
         self.period = 1.0 / s['rate_hz']
-        # numba's first call in a process (0.3 s) at start, not on the first period of the loop
-        (load_arm_kernels if s['pendulum'] == 'detached' else load_plant_kernels)()
+        # each loads its numba kernel at start (0.3 s on the first call in a process), not on the
+        # first period of the loop
         if s['pendulum'] == 'detached':
+            load_arm_kernels()
             self.plant = ArmPlant(s['friction'], J_arm=s['plant'].J, effects=s['arm_effects'],
                                   x0=tuple(s['initial_state'][:2]))
         else:
+            load_plant_kernels()
             self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
                                      x0=tuple(s['initial_state']))
         self.limit = s['plant'].torque_limit
