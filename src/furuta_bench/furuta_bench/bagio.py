@@ -116,7 +116,9 @@ def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, stora
             stamps, s.estimator.model, tape.friction_estimate[idx], tape.friction_z[idx],
             tape.velocity_used[idx]),
         '/furuta/arm_torque': cdr.encode_wrench_torques(stamps, tape.arm_torque[idx]),
-        '/furuta/applied_torque': cdr.encode_wrench_torques(stamps, tape.applied_torque[idx]),
+        '/furuta/applied_torque': cdr.encode_wrench_torques(
+            stamps, (tape.arm_torque if s.sensor.applied_torque == 'commanded'
+                     else tape.applied_torque)[idx]),
     }
     start_ns = int(round(s.cycle.start * 1e9))
     end_ns = int(round(min(s.cycle.start + s.cycle.duration, s.duration) * 1e9))

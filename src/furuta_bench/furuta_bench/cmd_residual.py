@@ -25,13 +25,22 @@ import numpy as np
 import yaml
 
 from .dataio import DataError, load_run, parse_mapping, parse_values
+from .residual_report import format_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta residual``."""
     from .residual import KINDS, REGISTRY
     parser.add_argument('data', nargs='+', metavar='DATA', help='bags, .csv or .mat files')
-    parser.add_argument('--kind', choices=KINDS, help='kind of model (bags of arm runs say it)')
+    parser.add_argument('--kind', choices=(*KINDS, 'furuta'),
+                        help='kind of model (bags of arm runs say it; a bag of the topic contract '
+                        'with the pendulum is the Furuta plant in closed loop, kind furuta)')
+    parser.add_argument('--plant', metavar='PLANT.yaml',
+                        help='furuta kind: the plant: section of a plant_sim parameters file '
+                        '(default: Table C.2)')
+    parser.add_argument('--refit-friction', action='store_true',
+                        help='furuta kind: fit the arm\'s Coulomb and viscous levels instead of holding '
+                        'the model\'s (Table C.2, or --model) fixed')
     parser.add_argument('--model', metavar='PARAMS.yaml',
                         help='identified friction (a friction_estimator parameters file, e.g. from '
                         '`furuta identify --yaml`), held fixed; without it the friction is refitted')
@@ -165,32 +174,45 @@ def format_free(f: dict) -> str:
     return '\n'.join(lines)
 
 
-def format_report(report: dict) -> str:
-    """Text summary."""
-    unit = report['unit']
-    lines = [f'kind {report["kind"]}: fitted on {report["fit_samples"]} samples, held out '
-             f'{report["validation_samples"]}']
-    for step in report['steps']:
-        lines.append(f'  round: {step["reason"]}')
-        for c in step['candidates'][:5]:
-            if 'reduction' in c:
-                p = '' if c['param'] is None else f' (at {c["param"]:.4g})'
-                lines.append(f'      {c["effect"]:<24}{p:<16} held-out error −{100 * c["reduction"]:5.1f} %'
-                             f'  BIC gain {c["heldout_bic_gain"]:9.1f}')
-            else:
-                lines.append(f'      {c["effect"]:<24} {c["note"]}')
-    for e in report['added']:
-        phys = ', '.join(f'{k} = {v:.4g}' for k, v in e['physical'].items())
-        coefs = ', '.join(f'{k.split(".")[-1]} = {v:.3g} ± {e["std"][k]:.2g}'
-                          for k, v in e['coefficients'].items())
-        lines.append(f'  added {e["effect"]}: {phys}  [{coefs}]')
-    lines.append(f'  held-out RMS residual: {report["validation_rms_before"]:.4g} -> '
-                 f'{report["validation_rms_after"]:.4g} {unit} '
-                 f'(−{100 * report["error_reduction"]:.1f} %); relative '
-                 f'{100 * report["validation_relative_before"]:.2f} % -> '
-                 f'{100 * report["validation_relative_after"]:.2f} %')
-    lines.append(f'  verdict: {report["verdict"]}')
-    return '\n'.join(lines)
+def write_model_out(path: str, report: dict, model: dict | None) -> None:
+    """``--model-out``: the extended model as a parameters YAML."""
+    pathlib.Path(path).write_text(
+        '# Extended by `furuta residual`: friction estimator parameters and arm effects.\n'
+        + yaml.safe_dump(extended_model(report, model), sort_keys=False))
+    print(f'furuta residual: extended model in {path}', file=sys.stderr)
+
+
+def _is_furuta(runs: list) -> bool:
+    """A run of the whole pendulum: both angles and a torque, and no arm experiment's kind."""
+    return all(r.meta.get('kind') in (None, 'furuta') and 'theta' in r.columns for r in runs)
+
+
+def furuta_main(args: argparse.Namespace, runs: list, held: list, model: dict | None) -> int:
+    """The Furuta plant in closed loop: weak form of both rows (furuta_bench.weakform)."""
+    from furuta_friction.params import FrictionParams
+
+    from . import weakform as wf
+    from .residual_report import format_furuta, furuta_json, plot_furuta
+    try:
+        for r in runs + held:
+            if 'torque' not in r.columns:
+                raise DataError(f'{r.source}: no /furuta/applied_torque (nor /furuta/arm_torque): the '
+                                'furuta kind needs the torque that was applied')
+        plant = wf.load_plant(args.plant) if args.plant else None
+        friction = None if args.refit_friction else (model or {}).get('friction', FrictionParams())
+        report = wf.find_furuta(runs, held, plant=plant or wf.FurutaParams(), friction=friction,
+                                min_gain=args.min_gain, only=args.effects)
+    except (DataError, ValueError, OSError) as exc:
+        print(f'furuta residual: {exc}', file=sys.stderr)
+        return 2
+    print(json.dumps(furuta_json(report), indent=1, default=float) if args.json
+          else format_furuta(report))
+    if args.report:
+        for path in plot_furuta(report, args.report):
+            print(f'furuta residual: wrote {path}', file=sys.stderr)
+    if args.model_out:
+        write_model_out(args.model_out, report, model)
+    return 0
 
 
 def main(args: argparse.Namespace) -> int:
@@ -206,6 +228,8 @@ def main(args: argparse.Namespace) -> int:
         columns, units = parse_mapping(args.columns, '--columns'), parse_mapping(args.units, '--units')
         runs = [load_run(p, columns=columns, units=units, meta=meta) for p in args.data]
         held = [load_run(p, columns=columns, units=units, meta=meta) for p in args.validate or []]
+        if args.kind == 'furuta' or (not args.kind and _is_furuta(runs + held)):
+            return furuta_main(args, runs, held, model)
         for r in runs + held:
             if r.meta.get('kind') == 'arm' and 'friction' not in r.meta and model:
                 r.meta.update(model)
@@ -235,8 +259,5 @@ def main(args: argparse.Namespace) -> int:
         for path in plot_report(report, fit, val, args.report):
             print(f'furuta residual: wrote {path}', file=sys.stderr)
     if args.model_out:
-        pathlib.Path(args.model_out).write_text(
-            '# Extended by `furuta residual`: friction estimator parameters and arm effects.\n'
-            + yaml.safe_dump(extended_model(report, model), sort_keys=False))
-        print(f'furuta residual: extended model in {args.model_out}', file=sys.stderr)
+        write_model_out(args.model_out, report, model)
     return 0

@@ -172,6 +172,10 @@ def load_bag(path: str | pathlib.Path) -> Run:
             raw['torque'] = tq[idx]
             break
     meta = yaml.safe_load(bag.custom_data.get('furuta.experiment', '{}')) or {}
+    if 'furuta.scenario' in bag.custom_data:  # written by the fast runner: its control period
+        scenario = yaml.safe_load(bag.custom_data['furuta.scenario']) or {}
+        if isinstance(scenario, dict) and 'sample_time' in scenario:
+            meta['control_sample_time_s'] = float(scenario['sample_time'])
     run = _finish(str(path), raw, {}, meta)
     if '/furuta/cycle' in bag.topics:
         markers = [cdr.decode_cycle_marker(p) for p in bag.topics['/furuta/cycle'].raw()]

@@ -2,12 +2,14 @@
 
 Per control period T, in this order (the node graph's order too):
 
-1. sensor model: true state -> measured state (noise, quantisation, velocity source, the
-   structural mode on θ);
+1. sensor model: true state -> measured state (noise, quantisation, velocity source: exact,
+   analog filter, or the device's first difference of the angles and low-pass; the structural
+   mode on θ);
 2. observer: the high-gain estimate at t_k;
 3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
 4. friction estimator: F_F at t_k, state advanced;
-5. torque = controller + F_F, low-pass (250 Hz), clamp to ±u_max/k_u: the arm_torque command;
+5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), clamp to ±u_max/k_u: the
+   arm_torque command;
 6. observer update with this sample's angles and the controller torque without compensation;
 7. actuator (delay, lag, gain error) -> applied torque, held over the period (ZOH);
 8. plant integrated to t_{k+1} (kernels.plant_advance: integrating-factor RK4).
@@ -115,6 +117,22 @@ def noise_table(scenario: Scenario) -> np.ndarray:
     return rng.standard_normal((scenario.n_samples, 4)) * np.asarray(scenario.sensor.noise_std)
 
 
+def dither_table(scenario: Scenario) -> np.ndarray:
+    """PRBS dither added to the command (n,) [Nm]: ±amplitude held for each clock period.
+
+    Each level is drawn independently (a random binary sequence: flat spectrum up to about
+    1/(2 period)), reproducible from the scenario's seed and independent of the sensor noise.
+    """
+    c = scenario.controller
+    n = scenario.n_samples
+    if c.dither_amplitude == 0.0:
+        return np.zeros(n)
+    hold = max(int(round(c.dither_period / scenario.sample_time)), 1)
+    rng = np.random.default_rng([scenario.seed, 0x5052_4253])  # 'PRBS': its own stream
+    levels = np.where(rng.random(n // hold + 1) < 0.5, -1.0, 1.0) * c.dither_amplitude
+    return np.repeat(levels, hold)[:n]
+
+
 def _lag_cutoff_hz(s: Scenario) -> float:
     """Corner frequency of the actuator lag, 1/(2π τ) [Hz]; 0 (no lag) when τ = 0."""
     lag = s.effects.actuator_lag
@@ -137,8 +155,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   analog: bool, analog_alpha: float, H: np.ndarray, x_hat: np.ndarray,
                   K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
-                  lag_alpha: float, gain: float, xref: np.ndarray, out: np.ndarray,
-                  out_state: np.ndarray) -> None:
+                  lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
+                  difference: bool, out: np.ndarray, out_state: np.ndarray) -> None:
     """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4)."""
     work = np.zeros((6, y.shape[0]))
     est_state = np.zeros(fk.N_STATE)
@@ -149,15 +167,27 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
     lagged = 0.0
     x_meas = np.zeros(4)
     x_ctrl = np.zeros(4)
+    prev_phi = pk.quantize(y[pk.PHI] + noise[0, 0], quantization)
+    prev_theta = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[0, 2], quantization)
     for k in range(n):
         t = k * T
         # 1. sensors
-        filt_phi_dot = analog_alpha * filt_phi_dot + (1.0 - analog_alpha) * y[pk.PHI_DOT]
-        filt_theta_dot = analog_alpha * filt_theta_dot + (1.0 - analog_alpha) * (
-            y[pk.THETA_DOT] + y[pk.Q_DOT])
         x_meas[0] = pk.quantize(y[pk.PHI] + noise[k, 0], quantization)
         x_meas[2] = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], quantization)
-        if analog:
+        if difference:  # device velocities: first difference of the angles, then the low-pass
+            raw_phi_dot = (x_meas[0] - prev_phi) / T
+            raw_theta_dot = (x_meas[2] - prev_theta) / T
+            prev_phi = x_meas[0]
+            prev_theta = x_meas[2]
+        else:
+            raw_phi_dot = y[pk.PHI_DOT]
+            raw_theta_dot = y[pk.THETA_DOT] + y[pk.Q_DOT]
+        filt_phi_dot = analog_alpha * filt_phi_dot + (1.0 - analog_alpha) * raw_phi_dot
+        filt_theta_dot = analog_alpha * filt_theta_dot + (1.0 - analog_alpha) * raw_theta_dot
+        if difference:
+            x_meas[1] = filt_phi_dot
+            x_meas[3] = filt_theta_dot
+        elif analog:
             x_meas[1] = filt_phi_dot + noise[k, 1]
             x_meas[3] = filt_theta_dot + noise[k, 3]
         else:
@@ -174,7 +204,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                                      x_ctrl[1] - xref[k, 1], fv_est, T) \
             * fk.position_scale(x_ctrl[0], fv_est)
         # 5. command
-        u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction)
+        u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
+                                                                         + dither[k])
         command = max(-torque_limit, min(torque_limit, u_filtered))
         # record before the states move on
         for i in range(4):
@@ -226,7 +257,8 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   model_code(s.estimator.model), np.array(s.estimator.params.vector),
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
-                  reference_table(s), out, states)
+                  reference_table(s), dither_table(s), s.sensor.velocity == 'difference', out,
+                  states)
     return _tape(s, out, states)
 
 
@@ -253,22 +285,32 @@ def _simulate_python(s: Scenario) -> Tape:
     observed = np.array(s.controller.observed_mask)
     out = np.zeros((n, 8))
     states = np.zeros((n, 4, 4))
+    dither = dither_table(s)
+    difference = s.sensor.velocity == 'difference'
+    y = plant.y
+    prev = (pk.quantize(y[pk.PHI] + noise[0, 0], q), pk.quantize(y[pk.THETA] + y[pk.Q] + noise[0, 2], q))
     for k in range(n):
         y = plant.y
-        v_arm = arm_filter.step(y[pk.PHI_DOT])
-        v_pend = pend_filter.step(y[pk.THETA_DOT] + y[pk.Q_DOT])
-        x_meas = np.array([
-            pk.quantize(y[pk.PHI] + noise[k, 0], q),
-            (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
-            pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q),
-            (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
+        angles = (pk.quantize(y[pk.PHI] + noise[k, 0], q),
+                  pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q))
+        if difference:  # device velocities: first difference of the angles, then the low-pass
+            v_arm = arm_filter.step((angles[0] - prev[0]) / T)
+            v_pend = pend_filter.step((angles[1] - prev[1]) / T)
+            prev = angles
+            x_meas = np.array([angles[0], v_arm, angles[1], v_pend])
+        else:
+            v_arm = arm_filter.step(y[pk.PHI_DOT])
+            v_pend = pend_filter.step(y[pk.THETA_DOT] + y[pk.Q_DOT])
+            x_meas = np.array([
+                angles[0], (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
+                angles[1], (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
         x_hat = observer.estimate
         x_ctrl = np.where(observed, x_hat, x_meas)
         u_ctrl = controller.torque(x_ctrl, xref[k])
         v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
         friction = estimator.step(v_est, control=u_ctrl, position_error=x_ctrl[0] - xref[k, 0],
                                   velocity_error=x_ctrl[1] - xref[k, 1], position=x_ctrl[0])
-        u = u_ctrl + friction
+        u = u_ctrl + friction + dither[k]
         u = command_filter.step(u) if command_filter else u
         command = max(-s.plant.torque_limit, min(s.plant.torque_limit, u))
         states[k] = (plant.state, x_meas, x_hat, xref[k])

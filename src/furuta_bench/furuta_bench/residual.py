@@ -51,7 +51,10 @@ KINDS = ('arm', 'free', 'dc_motor', 'idim', 'pendulum')
 LAG_GRID = tuple(float(x) for x in np.geomspace(5e-4, 0.2, 18))
 #: delays tried for the drive [samples]
 DELAY_GRID = tuple(range(1, 41))
-ROTARY = ('arm', 'free', 'dc_motor', 'pendulum')
+ROTARY = ('arm', 'free', 'dc_motor', 'pendulum', 'furuta_arm', 'furuta_pendulum')
+#: rows of the Furuta plant in closed loop (furuta_bench.weakform): their effects give per-sample
+#: columns (Effect.weak) that the weak segment integrates against its test functions
+WEAK_ROWS = ('furuta_arm', 'furuta_pendulum')
 
 
 # -- one run as regression data --------------------------------------------------------------------
@@ -174,15 +177,31 @@ class Effect:
     ``columns(seg, p) -> (names, matrix)`` gives its regressors for one value ``p`` of its
     nonlinear parameter (``None`` for linear effects); ``grid(segs)`` lists the values to try;
     ``applies(kind)`` says for which kinds of run it is meaningful; ``physical(coefs, p, model)``
-    turns fitted coefficients into named physical parameters for the report.
+    turns fitted coefficients into named physical parameters for the report. For the rows of
+    the Furuta plant (``weak_rows``), ``weak(seg, p)`` gives per-sample columns that the weak
+    segment integrates (``input_based``: against the input's quadrature); on those rows
+    ``refine`` lets the search move the grid value continuously once the best one is found (a
+    time constant, a bump's centre and width), and ``unit_coefficient`` makes the one column
+    enter with coefficient 1 (a lagged drive's output is the lagged command itself).
     """
 
     name: str
     description: str
     columns: Callable[[Segment, float | None], tuple[tuple[str, ...], np.ndarray]]
-    applies: Callable[[str], bool] = lambda kind: True
+    applies: Callable[[str], bool] = lambda kind: kind in KINDS
     grid: Callable[[list[Segment]], list[float | None]] = lambda segs: [None]
     physical: Callable[[np.ndarray, float | None, dict], dict] = lambda c, p, m: {}
+    weak: Callable | None = None
+    weak_rows: tuple[str, ...] = ('furuta_arm',)
+    input_based: bool = False
+    refine: bool = False
+    unit_coefficient: bool = False
+
+    def applies_to(self, kind: str) -> bool:
+        """Whether the effect is a candidate for a run (or row) of this kind."""
+        if kind in WEAK_ROWS:
+            return self.weak is not None and kind in self.weak_rows
+        return self.applies(kind)
 
 
 REGISTRY: dict[str, Effect] = {}
@@ -237,14 +256,14 @@ register(Effect(
     'torque_ripple', 'torque ripple / cogging A sin(n φ + ψ)',
     lambda s, p: (('ripple_cos', 'ripple_sin'), np.column_stack([np.cos(p * s.signals['pos']),
                                                                   np.sin(p * s.signals['pos'])])),
-    applies=lambda k: k != 'pendulum', grid=lambda segs: _harmonics(segs, 40),
+    applies=lambda k: k in KINDS and k != 'pendulum', grid=lambda segs: _harmonics(segs, 40),
     physical=lambda c, p, m: _ripple(c) | {'ripple_per_rev': p}))
 
 register(Effect(
     'position_friction', 'friction that varies with position, F (1 + a cos(n φ + ψ)) (4.2.1)',
     lambda s, p: (('posfric_cos', 'posfric_sin'), np.sign(s.signals['vel'])[:, None] * np.column_stack(
         [np.cos(p * s.signals['pos']), np.sin(p * s.signals['pos'])])),
-    applies=lambda k: k != 'pendulum', grid=lambda segs: _harmonics(segs, 8),
+    applies=lambda k: k in KINDS and k != 'pendulum', grid=lambda segs: _harmonics(segs, 8),
     physical=lambda c, p, m: {'friction_harmonic': _amp_phase(c)[0] / _coulomb(m),
                               'friction_phase_rad': _amp_phase(c)[1], 'friction_per_rev': p}))
 
@@ -257,7 +276,7 @@ register(Effect(
 register(Effect(
     'asymmetric_viscous', 'different viscous coefficients in the two directions',
     lambda s, p: (('viscous_asym',), np.abs(s.signals['vel'])[:, None]),
-    applies=lambda k: k != 'pendulum',
+    applies=lambda k: k in KINDS and k != 'pendulum',
     physical=lambda c, p, m: {'F_v_pos_minus_neg_half': float(c[0])}))
 
 
@@ -271,7 +290,7 @@ register(Effect(
     'stribeck', 'a Stribeck hump (F_s − F_c) exp(−(v/v_s)²) sgn v',
     lambda s, p: (('stribeck',), (np.sign(s.signals['vel']) *
                                   np.exp(-(s.signals['vel'] / p) ** 2))[:, None]),
-    applies=lambda k: k != 'pendulum', grid=_stribeck_grid,
+    applies=lambda k: k in KINDS and k != 'pendulum', grid=_stribeck_grid,
     physical=lambda c, p, m: {'F_s_minus_F_c': float(c[0]), 'v_s': p}))
 
 register(Effect(
@@ -300,13 +319,13 @@ register(Effect(
 register(Effect(
     'back_emf', 'back-EMF damping of a voltage-driven motor, k_t k_m / R φ̇',
     lambda s, p: (('back_emf',), s.signals['vel'][:, None]),
-    applies=lambda k: k != 'pendulum',
+    applies=lambda k: k in KINDS and k != 'pendulum',
     physical=lambda c, p, m: {'back_emf_nm_s_per_rad': float(c[0])}))
 
 register(Effect(
     'friction_drift', 'friction changing slowly with operation time, F (1 + r t) (3.2.1)',
     lambda s, p: (('drift',), (s.signals['t'] * np.sign(s.signals['vel']))[:, None]),
-    applies=lambda k: k != 'pendulum',
+    applies=lambda k: k in KINDS and k != 'pendulum',
     physical=lambda c, p, m: {'drift_per_s': float(c[0]) / _coulomb(m)}))
 
 register(Effect(
@@ -341,18 +360,29 @@ class Added:
     at_grid_edge: bool = False  # decided when chosen: a grid (spectral peaks) may change later
 
 
-def _design(seg: Segment, added: list[Added]) -> tuple[np.ndarray, list[str]]:
+def _design(seg: Segment, added: list[Added]) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Regressors, their names, and what the unit-coefficient effects take off the target."""
     cols, names = [seg.base], list(seg.base_names)
+    offset = np.zeros(len(seg))
     for a in added:
-        n, c = REGISTRY[a.name].columns(seg, a.param)
+        effect = REGISTRY[a.name]
+        if seg.kind in WEAK_ROWS:
+            n, c = effect.weak(seg, a.param)
+            c = seg.project(c, input_based=effect.input_based)
+        else:
+            n, c = effect.columns(seg, a.param)
+        if effect.unit_coefficient and seg.kind in WEAK_ROWS:
+            offset = offset + np.asarray(c).ravel()
+            continue
         cols.append(c)
         names += [f'{a.name}.{x}' for x in n]
-    return np.column_stack(cols), names
+    return np.column_stack(cols), names, offset
 
 
 def _stack(segs: list[Segment], added: list[Added]) -> tuple[np.ndarray, np.ndarray, list[str]]:
     parts = [_design(s, added) for s in segs]
-    return (np.vstack([p[0] for p in parts]), np.concatenate([s.y for s in segs]), parts[0][1])
+    return (np.vstack([p[0] for p in parts]),
+            np.concatenate([s.y - p[2] for s, p in zip(segs, parts, strict=True)]), parts[0][1])
 
 
 def _new_direction(X_base: np.ndarray, cols: np.ndarray) -> float:
@@ -385,6 +415,44 @@ def _spectrum_peaks(segs: list[Segment], r: np.ndarray, count: int = 3) -> np.nd
     return f[idx][f[idx] > 0]
 
 
+def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
+            grid: list) -> tuple[float | tuple, np.ndarray]:
+    """Move a grid value continuously to the least fitting error near it (fit data only).
+
+    A scalar (a time constant) between its grid neighbours, on a log scale; a tuple (a bump's
+    centre and width) by Nelder-Mead from the grid point, steps of a quarter of the width.
+    """
+    from scipy import optimize
+
+    def mse(value: float | tuple) -> float:
+        Xc, yc, _ = _stack(fit, [*added, Added(name, value)])
+        th, _ = scaled_least_squares(Xc, yc)
+        return float(np.mean((yc - Xc @ th) ** 2))
+
+    if isinstance(p, tuple):
+        x0 = np.asarray(p, float)
+        smallest = 0.5 * min(g[-1] for g in grid)  # the last entry is a width: keep it resolvable
+        step = np.full(len(x0), 0.25 * abs(x0[-1]) or 0.05)
+        simplex = np.vstack([x0] + [x0 + np.diag(step)[i] for i in range(len(x0))])
+        sol = optimize.minimize(lambda x: mse(tuple(float(v) for v in x)) if x[-1] >= smallest
+                                else math.inf,
+                                x0, method='Nelder-Mead',
+                                options={'initial_simplex': simplex, 'maxfev': 80, 'xatol': 1e-3})
+        best = tuple(float(v) for v in sol.x) if sol.fun < mse(p) else p
+    else:
+        values = sorted(float(g) for g in grid)
+        i = values.index(float(p))
+        lo, hi = values[max(i - 1, 0)], values[min(i + 1, len(values) - 1)]
+        if not (lo > 0 and hi > lo):
+            best = p
+        else:
+            sol = optimize.minimize_scalar(lambda x: mse(math.exp(x)), bounds=(math.log(lo), math.log(hi)),
+                                           method='bounded', options={'xatol': 1e-3})
+            best = float(math.exp(sol.x)) if sol.fun < mse(p) else p
+    Xc, yc, _ = _stack(fit, [*added, Added(name, best)])
+    return best, scaled_least_squares(Xc, yc)[0]
+
+
 @dataclasses.dataclass
 class Step:
     """One round of the search: every candidate's score and the decision."""
@@ -398,7 +466,7 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                  max_effects: int = 4, only: list[str] | None = None) -> dict:
     """Greedy forward search over the registry (see the module docstring); returns the report."""
     kind = fit[0].kind
-    names = [n for n in (only or list(REGISTRY)) if REGISTRY[n].applies(kind)]
+    names = [n for n in (only or list(REGISTRY)) if REGISTRY[n].applies_to(kind)]
     added: list[Added] = []
     steps: list[Step] = []
     X_f, y_f, _ = _stack(fit, added)
@@ -425,7 +493,7 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                 cand = [*added, Added(name, p)]
                 Xc, yc, _ = _stack(fit, cand)
                 k_new = Xc.shape[1] - X_f.shape[1]
-                if _new_direction(X_f, Xc[:, X_f.shape[1]:]) < 1e-3:
+                if k_new and _new_direction(X_f, Xc[:, X_f.shape[1]:]) < 1e-3:
                     continue
                 th_c, _ = scaled_least_squares(Xc, yc)
                 mse_fit = float(np.mean((yc - Xc @ th_c) ** 2))
@@ -438,6 +506,8 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
             _, p, th_c, k_new = best
             grid = effect.grid(fit)
             edge = p is not None and len(grid) > 2 and p in (grid[0], grid[-1])
+            if effect.refine and kind in WEAK_ROWS and p is not None:
+                p, th_c = _refine(fit, added, name, p, grid)
             Xv_c, yv_c, _ = _stack(validation, [*added, Added(name, p)])
             mse_val = float(np.mean((yv_c - Xv_c @ th_c) ** 2))
             k = k_new + (0 if p is None else 1)
@@ -474,10 +544,12 @@ def _report(fit: list[Segment], validation: list[Segment], added: list[Added], s
     r_after = y_v - X_v @ theta
     X_f0, y_f0, names0 = _stack(fit, [])
     theta0, std0 = scaled_least_squares(X_f0, y_f0)
-    X_v0, _, _ = _stack(validation, [])
-    r_before = y_v - X_v0 @ theta0
+    X_v0, y_v0, _ = _stack(validation, [])
+    r_before = y_v0 - X_v0 @ theta0
     coefs = dict(zip(names, theta.tolist(), strict=True))
-    base_model = {**fit[0].known, **{n: coefs[n] for n in fit[0].base_names}}
+    base_model = {**fit[0].known, **{n: coefs[n] for n in fit[0].base_names}, 'row': fit[0].kind}
+    if 'F_c' not in base_model and 'F_c_pos' in base_model:
+        base_model['F_c'] = 0.5 * (base_model['F_c_pos'] + base_model['F_c_neg'])
     effects = []
     for a in added:
         keys = [n for n in names if n.startswith(f'{a.name}.')]
@@ -499,8 +571,8 @@ def _report(fit: list[Segment], validation: list[Segment], added: list[Added], s
                   zip(names, theta, std, strict=True)},
         'steps': [{'chosen': s.chosen, 'reason': s.reason, 'candidates': s.candidates} for s in steps],
         'validation_rms_before': rms_b, 'validation_rms_after': rms_a,
-        'validation_relative_before': float(np.linalg.norm(r_before) / np.linalg.norm(y_v)),
-        'validation_relative_after': float(np.linalg.norm(r_after) / np.linalg.norm(y_v)),
+        'validation_relative_before': float(np.linalg.norm(r_before) / np.linalg.norm(y_v0)),
+        'validation_relative_after': float(np.linalg.norm(r_after) / np.linalg.norm(y_v0)),
         'error_reduction': 1 - rms_a / rms_b if rms_b > 0 else 0.0,
         'residual_before': r_before, 'residual_after': r_after,
         'verdict': ('nothing worth adding: the model explains the held-out data as well as any '

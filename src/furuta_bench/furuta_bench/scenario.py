@@ -71,16 +71,24 @@ class SensorSpec:
     noise_std : tuple of 4 floats
         Standard deviation of white measurement noise per state [rad, rad/s].
     velocity : str
-        Velocity measurement: ``'exact'`` or ``'analog_filter'`` (first-order low-pass of the true
-        velocity, the device's built-in reconstruction, section 2.1).
+        Velocity measurement: ``'exact'``, ``'analog_filter'`` (first-order low-pass of the true
+        velocity, the thesis device's built-in reconstruction, section 2.1) or ``'difference'``
+        (what a digital board does with encoders: the first difference of the measured angles
+        each period, through the same first-order low-pass; the velocity noise is then what the
+        quantisation and the angle noise make of it).
     analog_filter_hz : float
         Cut-off of that filter [Hz].
+    applied_torque : str
+        What the bag's /furuta/applied_torque reports: ``'actual'`` (the torque the simulated
+        motor applied, after delay, lag and gain error) or ``'commanded'`` (the command, all a
+        bridge without a torque sensor knows).
     """
 
     quantization: float = 0.0
     noise_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     velocity: str = 'exact'
     analog_filter_hz: float = 100.0
+    applied_torque: str = 'actual'
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -88,9 +96,13 @@ class SensorSpec:
         object.__setattr__(self, 'noise_std', _vector4('sensor.noise_std', self.noise_std))
         for i, s in enumerate(self.noise_std):
             _finite(f'sensor.noise_std[{i}]', s, non_negative=True)
-        if self.velocity not in ('exact', 'analog_filter'):
-            raise ScenarioError('sensor.velocity', self.velocity, "must be 'exact' or 'analog_filter'")
+        if self.velocity not in ('exact', 'analog_filter', 'difference'):
+            raise ScenarioError('sensor.velocity', self.velocity,
+                                "must be 'exact', 'analog_filter' or 'difference'")
         _finite('sensor.analog_filter_hz', self.analog_filter_hz, positive=True)
+        if self.applied_torque not in ('actual', 'commanded'):
+            raise ScenarioError('sensor.applied_torque', self.applied_torque,
+                                "must be 'actual' or 'commanded'")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,6 +155,11 @@ class ControllerSpec:
         remain with 250 Hz in the chapter-5 setup, none without).
     swing_up : bool
         Energy swing-up with switch to LQ (runs on the Python backend).
+    dither_amplitude : float
+        A pseudo-random binary dither ±amplitude added to the command [Nm] (0: off): it keeps the
+        loop excited for identification (chapter 4) without changing the reference.
+    dither_period : float
+        Clock of the dither: each level is held this long [s].
     """
 
     kind: str = 'discrete'
@@ -152,6 +169,8 @@ class ControllerSpec:
     observed: tuple[bool, bool, bool, bool] | None = None
     filter_hz: float = 0.0
     swing_up: bool = False
+    dither_amplitude: float = 0.0
+    dither_period: float = 0.01
 
     def __post_init__(self) -> None:
         """Validate and resolve ``observed``."""
@@ -160,6 +179,8 @@ class ControllerSpec:
         object.__setattr__(self, 'Q_diag', _vector4('controller.Q_diag', self.Q_diag))
         _finite('controller.R', self.R, positive=True)
         _finite('controller.filter_hz', self.filter_hz, non_negative=True)
+        _finite('controller.dither_amplitude', self.dither_amplitude, non_negative=True)
+        _finite('controller.dither_period', self.dither_period, positive=True)
         if self.feedback not in ('state', 'observer'):
             raise ScenarioError('controller.feedback', self.feedback, "must be 'state' or 'observer'")
         if self.observed is not None:

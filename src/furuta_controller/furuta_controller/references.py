@@ -34,6 +34,9 @@ class Reference:
         Slope of a ramp added to φ_ref [rad/s] (appendix B.2.3); 0 by default.
     offset : float
         Constant added to φ_ref [rad].
+    chirp_restart : float
+        The chirp starts again every this many seconds [s] (0: never), as the bench's chirp
+        windows of 20 s do one after another.
     """
 
     kind: str = 'zero'
@@ -44,6 +47,7 @@ class Reference:
     frequency: float = 0.2
     ramp_rate: float = 0.0
     offset: float = 0.0
+    chirp_restart: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse unknown kinds and non-finite values, naming the field."""
@@ -54,6 +58,8 @@ class Reference:
                 raise ValueError(f'{field.name} = {getattr(self, field.name)!r}: must be finite')
         if self.period <= 0:
             raise ValueError(f'period = {self.period!r}: must be > 0')
+        if self.chirp_restart < 0:
+            raise ValueError(f'chirp_restart = {self.chirp_restart!r}: must be >= 0')
 
     def evaluate(self, t_c: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Return (φ_ref, φ̇_ref) at cycle time t_c [rad, rad/s]."""
@@ -65,6 +71,8 @@ class Reference:
             phi, phi_dot = np.where(high, self.amplitude, 0.0), np.zeros_like(t)
         elif self.kind == 'chirp':
             # eq. 3.18 and its derivative 3.19
+            if self.chirp_restart > 0:
+                t = np.mod(t, self.chirp_restart)
             arg = 2.0 * math.pi * (self.c1 * t + self.c2) * t
             phi = self.amplitude * np.sin(arg)
             phi_dot = (4.0 * math.pi * self.c1 * t + 2.0 * math.pi * self.c2) \

@@ -33,8 +33,9 @@ N_PLANT_STATE = 7
 
 # plant-effects vector layout (furuta_bench.scenario.PlantEffects.vector)
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
- RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON) = range(11)
-N_EFFECTS = 11
+ RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
+ BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG) = range(18)
+N_EFFECTS = 18
 
 
 @njit
@@ -61,16 +62,41 @@ def quantize(x: float, q: float) -> float:
 
 
 @njit
-def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
-    """Multiplier of the plant's arm friction: position harmonic times slow drift (unmodelled effects).
+def raised_cosine_bump(phi: float, center: float, width: float) -> float:
+    """``½ (1 + cos(2π (φ − c)/w))`` for ``|φ − c| < w/2``, else 0: a local bump of span w [-]."""
+    d = phi - center
+    if abs(d) >= 0.5 * width:
+        return 0.0
+    return 0.5 * (1.0 + math.cos(2.0 * math.pi * d / width))
 
-    ``(1 + A cos(n φ + ψ)) (1 + r t)``: section 4.2.1 (friction varies with φ) and section 3.2.1
-    (friction changes with operation time).
+
+@njit
+def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
+    """Multiplier of the plant's arm friction: position terms times slow drift (unmodelled effects).
+
+    ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t)``: section 4.2.1 (friction varies with φ, as a
+    harmonic and as a local spot b of :func:`raised_cosine_bump`) and section 3.2.1 (friction
+    changes with operation time).
     """
     scale = 1.0 + ev[DRIFT_RATE] * t
     if ev[POS_AMPLITUDE] != 0.0:
         scale *= 1.0 + ev[POS_AMPLITUDE] * math.cos(ev[POS_HARMONIC] * phi + ev[POS_PHASE])
+    if ev[BUMP_AMPLITUDE] != 0.0:
+        scale *= 1.0 + ev[BUMP_AMPLITUDE] * raised_cosine_bump(phi, ev[BUMP_CENTER], ev[BUMP_WIDTH])
     return scale
+
+
+@njit
+def arm_extra_torque(phi: float, phi_dot: float, ev: np.ndarray) -> float:
+    """Torques on the arm besides motor and friction [Nm]: ripple and aerodynamic drag.
+
+    ``A_r sin(n_r φ + ψ_r) − c_d φ̇ |φ̇|``: cogging / torque ripple of the motor (the arm
+    simulator's convention) and quadratic drag of the arm moving through air.
+    """
+    extra = -ev[QUADRATIC_DRAG] * phi_dot * abs(phi_dot)
+    if ev[RIPPLE_AMPLITUDE] != 0.0:
+        extra += ev[RIPPLE_AMPLITUDE] * math.sin(ev[RIPPLE_HARMONIC] * phi + ev[RIPPLE_PHASE])
+    return extra
 
 
 @njit
@@ -104,7 +130,8 @@ def plant_rhs(y: np.ndarray, t: float, motor_torque: float, dv: np.ndarray, fv: 
         friction = friction_scale(y[PHI], t, ev) * (
             y[Z_F] + fk.damping(v, fv) * rate + fk.viscous(v, fv))     # eq. 3.13
         out[Z_F] = fv[fk.SIGMA_0] * rate
-    phi_ddot, theta_ddot = accelerations(v, y[THETA], y[THETA_DOT], motor_torque - friction,
+    phi_ddot, theta_ddot = accelerations(v, y[THETA], y[THETA_DOT],
+                                         motor_torque - friction + arm_extra_torque(y[PHI], v, ev),
                                          pendulum_joint_friction(y[THETA_DOT], ev), dv)
     out[PHI] = v
     out[PHI_DOT] = phi_ddot

@@ -54,6 +54,21 @@ class PlantEffects:
         Excitation of the mode by the motor torque [rad/(s² Nm)]; 0 is off.
     arm_friction : bool
         False removes the arm friction altogether (frictionless plant).
+    ripple_amplitude : float
+        A_r of a torque ripple / cogging ``A_r sin(n_r φ + ψ_r)`` added to the arm torque [Nm].
+    ripple_harmonic : float
+        n_r, periods per revolution [1/rad].
+    ripple_phase : float
+        ψ_r [rad].
+    friction_bump_amplitude : float
+        a_b in ``(1 + a_b b(φ))`` scaling the arm friction over a span of φ: a local friction spot
+        [-]; b is a raised cosine (kernels.raised_cosine_bump).
+    friction_bump_center : float
+        Centre c of the spot [rad].
+    friction_bump_width : float
+        Full span w of the spot [rad]; b is zero outside c ± w/2.
+    quadratic_drag : float
+        c_d of an aerodynamic drag ``−c_d φ̇ |φ̇|`` on the arm [Nm s²/rad²].
     """
 
     position_friction_amplitude: float = 0.0
@@ -70,6 +85,13 @@ class PlantEffects:
     resonance_damping: float = 0.02
     resonance_gain: float = 0.0
     arm_friction: bool = True
+    ripple_amplitude: float = 0.0
+    ripple_harmonic: float = 1.0
+    ripple_phase: float = 0.0
+    friction_bump_amplitude: float = 0.0
+    friction_bump_center: float = 0.0
+    friction_bump_width: float = 0.5
+    quadratic_drag: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -80,10 +102,10 @@ class PlantEffects:
             raise PlantParameterError('actuator_delay', delay, 'must be a finite number')
         require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
-                     'resonance_damping'):
+                     'resonance_damping', 'quadratic_drag'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
-        for name in ('pendulum_coulomb_width', 'resonance_frequency'):
+        for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width'):
             if getattr(self, name) <= 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be > 0')
         if not float(self.actuator_delay).is_integer() or self.actuator_delay < 0:
@@ -93,6 +115,9 @@ class PlantEffects:
         if self.position_friction_amplitude <= -1 or self.position_friction_amplitude >= 1:
             raise PlantParameterError('position_friction_amplitude',
                                       self.position_friction_amplitude, 'must be in (-1, 1)')
+        if self.friction_bump_amplitude <= -1:
+            raise PlantParameterError('friction_bump_amplitude', self.friction_bump_amplitude,
+                                      'must be > -1 (friction cannot reverse)')
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> PlantEffects:
@@ -107,7 +132,9 @@ class PlantEffects:
             self.position_friction_phase, self.friction_drift_rate, self.pendulum_viscous,
             self.pendulum_coulomb, self.pendulum_coulomb_width,
             2.0 * math.pi * self.resonance_frequency, self.resonance_damping, self.resonance_gain,
-            1.0 if self.arm_friction else 0.0])
+            1.0 if self.arm_friction else 0.0, self.ripple_amplitude, self.ripple_harmonic,
+            self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
+            self.friction_bump_width, self.quadratic_drag])
 
 
 class FurutaPlant:
