@@ -84,16 +84,24 @@ class Segment:
         return len(self.t)
 
 
-def _derivatives(t: np.ndarray, x: np.ndarray, smooth_s: float) -> tuple[np.ndarray, np.ndarray]:
+def smoothed_derivatives(t: np.ndarray, x: np.ndarray,
+                         smooth_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivatives by a cubic Savitzky-Golay filter over about ``smooth_s``."""
     dt = float(np.median(np.diff(t)))
     win = savgol_window(dt, smooth_s, minimum=7)
     return (signal.savgol_filter(x, win, 3, deriv=1, delta=dt),
             signal.savgol_filter(x, win, 3, deriv=2, delta=dt))
 
 
-def _first_order_lag(u: np.ndarray, dt: float, tau: float) -> np.ndarray:
+def first_order_lag(u: np.ndarray, dt: float, tau: float) -> np.ndarray:
+    """``u`` through a first-order lag of time constant τ [s], started at rest at u[0]."""
     a = math.exp(-dt / tau)
     return signal.lfilter([1 - a], [1, -a], u, zi=[a * u[0]])[0]
+
+
+def delayed(u: np.ndarray, d: int) -> np.ndarray:
+    """``u`` delayed by d >= 1 samples, held at u[0] before it starts."""
+    return np.r_[np.full(d, u[0]), u[:-d]]
 
 
 def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
@@ -105,7 +113,7 @@ def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
     t = run.t
     pos_name = 'q' if kind == 'idim' else 'phi'
     pos = run[pos_name]
-    vel, acc = _derivatives(t, pos, smooth_s)
+    vel, acc = smoothed_derivatives(t, pos, smooth_s)
     sig = {'pos': pos, 'vel': vel, 'acc': acc, 't': t - t[0]}
     keep = t >= t[0] + skip_s
     known: dict = {}
@@ -147,7 +155,7 @@ def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
         unit = 'N'
     else:  # pendulum row: θ̈ against coupling and gravity; the joint friction is the candidate
         th = run['theta']
-        th_d, th_dd = _derivatives(t, th, smooth_s)
+        th_d, th_dd = smoothed_derivatives(t, th, smooth_s)
         y = th_dd
         base = np.column_stack([acc * np.cos(th), np.sin(th), vel ** 2 * np.sin(th) * np.cos(th)])
         names = ('phi_ddot_cos', 'sin_theta', 'phi_dot2_sincos')
@@ -160,9 +168,8 @@ def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
     y = signal.savgol_filter(np.asarray(y, float), win, 3)
     sig['u'] = signal.savgol_filter(sig['u'], win, 3)
     # lagged and delayed inputs for the drive candidates, made before any sample is left out
-    sig['u_lag'] = np.column_stack([sig['u'] - _first_order_lag(sig['u'], dt, tau) for tau in LAG_GRID])
-    sig['u_delay'] = np.column_stack([sig['u'] - np.r_[np.full(d, sig['u'][0]), sig['u'][:-d]]
-                                      for d in DELAY_GRID])
+    sig['u_lag'] = np.column_stack([sig['u'] - first_order_lag(sig['u'], dt, tau) for tau in LAG_GRID])
+    sig['u_delay'] = np.column_stack([sig['u'] - delayed(sig['u'], d) for d in DELAY_GRID])
     seg = Segment(run.source, kind, t, np.asarray(y, float), np.asarray(base, float), tuple(names),
                   sig, unit, known)
     return seg.take(keep)
@@ -235,7 +242,8 @@ def _ripple(c: np.ndarray) -> dict:
     return {'ripple_nm': a, 'ripple_phase_rad': float((psi + math.pi / 2) % (2 * math.pi))}
 
 
-def _coulomb(model: dict) -> float:
+def coulomb_level(model: dict) -> float:
+    """The model's Coulomb level F_c [Nm] (NaN where it has none)."""
     return abs(model.get('F_c', math.nan))
 
 
@@ -264,7 +272,7 @@ register(Effect(
     lambda s, p: (('posfric_cos', 'posfric_sin'), np.sign(s.signals['vel'])[:, None] * np.column_stack(
         [np.cos(p * s.signals['pos']), np.sin(p * s.signals['pos'])])),
     applies=lambda k: k in KINDS and k != 'pendulum', grid=lambda segs: _harmonics(segs, 8),
-    physical=lambda c, p, m: {'friction_harmonic': _amp_phase(c)[0] / _coulomb(m),
+    physical=lambda c, p, m: {'friction_harmonic': _amp_phase(c)[0] / coulomb_level(m),
                               'friction_phase_rad': _amp_phase(c)[1], 'friction_per_rev': p}))
 
 register(Effect(
@@ -326,7 +334,7 @@ register(Effect(
     'friction_drift', 'friction changing slowly with operation time, F (1 + r t) (3.2.1)',
     lambda s, p: (('drift',), (s.signals['t'] * np.sign(s.signals['vel']))[:, None]),
     applies=lambda k: k in KINDS and k != 'pendulum',
-    physical=lambda c, p, m: {'drift_per_s': float(c[0]) / _coulomb(m)}))
+    physical=lambda c, p, m: {'drift_per_s': float(c[0]) / coulomb_level(m)}))
 
 register(Effect(
     'pendulum_joint_friction', 'viscous and Coulomb friction of the pendulum joint (M_FP, 2.23)',
@@ -415,8 +423,8 @@ def _spectrum_peaks(segs: list[Segment], r: np.ndarray, count: int = 3) -> np.nd
     return f[idx][f[idx] > 0]
 
 
-def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
-            grid: list) -> tuple[float | tuple, np.ndarray]:
+def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple, grid: list,
+            mse_at_p: float) -> tuple[float | tuple, np.ndarray]:
     """Move a grid value continuously to the least fitting error near it (fit data only).
 
     A scalar (a time constant) between its grid neighbours, on a log scale; a tuple (a bump's
@@ -438,7 +446,7 @@ def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
                                 else math.inf,
                                 x0, method='Nelder-Mead',
                                 options={'initial_simplex': simplex, 'maxfev': 80, 'xatol': 1e-3})
-        best = tuple(float(v) for v in sol.x) if sol.fun < mse(p) else p
+        best = tuple(float(v) for v in sol.x) if sol.fun < mse_at_p else p
     else:
         values = sorted(float(g) for g in grid)
         i = values.index(float(p))
@@ -448,7 +456,7 @@ def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
         else:
             sol = optimize.minimize_scalar(lambda x: mse(math.exp(x)), bounds=(math.log(lo), math.log(hi)),
                                            method='bounded', options={'xatol': 1e-3})
-            best = float(math.exp(sol.x)) if sol.fun < mse(p) else p
+            best = float(math.exp(sol.x)) if sol.fun < mse_at_p else p
     Xc, yc, _ = _stack(fit, [*added, Added(name, best)])
     return best, scaled_least_squares(Xc, yc)[0]
 
@@ -503,11 +511,11 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                 scores.append({'effect': name, 'note': 'collinear with the model (cannot be told apart '
                                'on this data)'})
                 continue
-            _, p, th_c, k_new = best
+            mse_fit, p, th_c, k_new = best
             grid = effect.grid(fit)
             edge = p is not None and len(grid) > 2 and p in (grid[0], grid[-1])
             if effect.refine and kind in WEAK_ROWS and p is not None:
-                p, th_c = _refine(fit, added, name, p, grid)
+                p, th_c = _refine(fit, added, name, p, grid, mse_fit)
             Xv_c, yv_c, _ = _stack(validation, [*added, Added(name, p)])
             mse_val = float(np.mean((yv_c - Xv_c @ th_c) ** 2))
             k = k_new + (0 if p is None else 1)

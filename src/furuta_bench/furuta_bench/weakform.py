@@ -31,17 +31,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pathlib
 
 import numpy as np
+import yaml
 from scipy import signal, sparse
 
 from furuta_friction import lugre
-from furuta_friction.identify import savgol_window
 from furuta_friction.params import FrictionParams
-from furuta_plant_sim.model import FurutaParams
+from furuta_plant_sim.model import FurutaParams, PlantParameterError
 
+from . import residual as rs
 from .dataio import DataError, Run
-from .residual import Segment
 
 #: half-widths of the test functions [s]. The quantisation noise of a row falls as h^-2.5, and
 #: closed-loop bias with it (the command carries the sensors' noise back into the regressors: a
@@ -70,12 +71,14 @@ def angle_quantum(x: np.ndarray) -> float:
 
 
 def test_functions(t: np.ndarray, half_width_s: float, *, stride_s: float | None = None,
-                   shift_s: float = 0.0) -> tuple[np.ndarray, sparse.csr_matrix, sparse.csr_matrix]:
-    """Window centres, ψ_j(t_k + shift) Δt_k and ψ̇_j(t_k) Δt_k as sparse (m, n) quadrature matrices.
+                   input_shift_s: float = 0.0) -> tuple[np.ndarray, sparse.csr_matrix,
+                                                        sparse.csr_matrix, sparse.csr_matrix]:
+    """Window centres and the (m, n) quadrature matrices ψ_j(t_k) Δt_k, ψ_j(t_k + shift) Δt_k, ψ̇_j(t_k) Δt_k.
 
     ``ψ(s) = A (1 − s²)⁴`` with ``s = (t − c)/h`` on |s| < 1 and ``A`` such that ∫ψ dt = 1
-    (A = 315 / (256 h)); Δt_k is the trapezoid weight of sample k. ``shift_s`` evaluates ψ half
-    a sample later for an input held over each period (ZOH: its integral centres there).
+    (A = 315 / (256 h)); Δt_k is the trapezoid weight of sample k. The second matrix evaluates
+    ψ ``input_shift_s`` later, for an input held over each period (ZOH: its integral centres
+    half a sample on).
     """
     n = len(t)
     h = float(half_width_s)
@@ -83,27 +86,27 @@ def test_functions(t: np.ndarray, half_width_s: float, *, stride_s: float | None
     centres = np.arange(t[0] + h, t[-1] - h, stride)
     dt = np.gradient(t)
     a = 315.0 / (256.0 * h)
-    rows, cols, psi, dpsi = [], [], [], []
+    rows, cols, psi, psi_in, dpsi = [], [], [], [], []
     starts = np.searchsorted(t, centres - h, side='left')
     ends = np.searchsorted(t, centres + h, side='right')
     for j, (c, i0, i1) in enumerate(zip(centres, starts, ends, strict=True)):
         k = np.arange(i0, min(i1 + 1, n))
         s = (t[k] - c) / h
-        s_in = np.clip((t[k] + shift_s - c) / h, -1.0, 1.0)
-        inside = np.abs(s) < 1.0
-        w = 1.0 - s * s
+        s_in = np.clip((t[k] + input_shift_s - c) / h, -1.0, 1.0)
+        w = np.where(np.abs(s) < 1.0, 1.0 - s * s, 0.0)
         rows.append(np.full(len(k), j))
         cols.append(k)
-        psi.append(a * (1.0 - s_in * s_in) ** 4 * dt[k])
-        dpsi.append(np.where(inside, a * 4.0 * w ** 3 * (-2.0 * s / h), 0.0) * dt[k])
+        psi.append(a * w ** 4 * dt[k])
+        psi_in.append(a * (1.0 - s_in * s_in) ** 4 * dt[k])
+        dpsi.append(a * 4.0 * w ** 3 * (-2.0 * s / h) * dt[k])
     r, c = np.concatenate(rows), np.concatenate(cols)
     shape = (len(centres), n)
-    return (centres, sparse.csr_matrix((np.concatenate(psi), (r, c)), shape=shape),
-            sparse.csr_matrix((np.concatenate(dpsi), (r, c)), shape=shape))
+    return (centres, *(sparse.csr_matrix((np.concatenate(v), (r, c)), shape=shape)
+                       for v in (psi, psi_in, dpsi)))
 
 
 @dataclasses.dataclass
-class WeakSegment(Segment):
+class WeakSegment(rs.Segment):
     """One row of the equations of one run, as weak-form regression data.
 
     A :class:`furuta_bench.residual.Segment` whose rows are windows: ``t`` their centres.
@@ -125,11 +128,6 @@ class WeakSegment(Segment):
         """Per-sample columns (n, k) integrated against the kept windows: (m, k)."""
         psi = self.psi_input if input_based else self.psi_state
         return np.asarray(psi @ np.asarray(columns, float).reshape(psi.shape[1], -1))
-
-
-def _smoothed_derivative(t: np.ndarray, x: np.ndarray, smooth_s: float) -> np.ndarray:
-    dt = float(np.median(np.diff(t)))
-    return signal.savgol_filter(x, savgol_window(dt, smooth_s, minimum=7), 3, deriv=1, delta=dt)
 
 
 def stick_threshold(quantum: float, dt: float, smooth_s: float = SMOOTH_S) -> float:
@@ -181,8 +179,8 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
     # velocities: central differences inside the momenta (linear: summed by parts onto ψ̇),
     # Savitzky-Golay derivatives inside the non-linear terms and the friction's sign
     phi_dot_c, theta_dot_c = np.gradient(phi, t), np.gradient(theta, t)
-    phi_dot_s = _smoothed_derivative(t, phi, smooth_s)
-    theta_dot_s = _smoothed_derivative(t, theta, smooth_s)
+    phi_dot_s = rs.smoothed_derivatives(t, phi, smooth_s)[0]
+    theta_dot_s = rs.smoothed_derivatives(t, theta, smooth_s)[0]
     s, c = np.sin(theta), np.cos(theta)
     C1, C2, C3, J, R, g = (float(x) for x in plant.dynamics_vector)
     p_phi = (C1 * s * s + C3 + J) * phi_dot_c - C2 * R * c * theta_dot_c
@@ -194,14 +192,15 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
     shift = 0.5 * dt if input_hold else 0.0
 
     # arm row
-    centres, psi_in, dpsi = test_functions(t, arm_half_width_s, shift_s=shift)
-    _, psi, _ = test_functions(t, arm_half_width_s)
+    centres, psi, psi_in, dpsi = test_functions(t, arm_half_width_s, input_shift_s=shift)
     y_arm = psi_in @ u + dpsi @ p_phi
     if friction is None:
         base = np.asarray(psi @ _level_columns(signals))
         names = ('F_c_pos', 'F_c_neg', 'F_v_pos', 'F_v_neg')
     else:
-        y_arm = y_arm - psi @ lugre.steady_state_force(phi_dot_s, friction)
+        # the model's friction, also the shape the friction-scaling effects multiply
+        signals['friction_shape'] = lugre.steady_state_force(phi_dot_s, friction)
+        y_arm = y_arm - psi @ signals['friction_shape']
         base, names = np.zeros((len(centres), 0)), ()
         known.update(F_c_pos=friction.F_c_pos, F_c_neg=friction.F_c_neg)
     slow = (np.abs(phi_dot_s) < v_stick).astype(float)
@@ -210,8 +209,8 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
                       'Nm', dict(known), psi, psi_in).take(sliding)
 
     # pendulum row: no base model (a frictionless joint); its friction is a candidate
-    centres, psi_p, dpsi_p = test_functions(t, pendulum_half_width_s)
-    _, psi_p_in, _ = test_functions(t, pendulum_half_width_s, shift_s=shift)
+    centres, psi_p, psi_p_in, dpsi_p = test_functions(t, pendulum_half_width_s,
+                                                      input_shift_s=shift)
     y_pend = dpsi_p @ p_theta + psi_p @ dL_dtheta
     pend = WeakSegment(run.source, 'furuta_pendulum', centres, np.asarray(y_pend),
                        np.zeros((len(centres), 0)), (), signals, 'Nm', dict(known), psi_p, psi_p_in)
@@ -244,19 +243,14 @@ def _shape(seg: WeakSegment) -> np.ndarray:
     return seg.signals.get('friction_shape', np.sign(seg.signals['vel']))
 
 
-def _lagged(u: np.ndarray, dt: float, tau: float) -> np.ndarray:
-    a = math.exp(-dt / tau)
-    return signal.lfilter([1 - a], [1, -a], u, zi=[a * u[0]])[0]
-
-
 def _weak_lag(seg: WeakSegment, tau: float) -> tuple[tuple[str, ...], np.ndarray]:
     u = seg.signals['u']
-    return ('lag',), (u - _lagged(u, seg.known['sample_time_s'], tau))[:, None]
+    return ('lag',), (u - rs.first_order_lag(u, seg.known['sample_time_s'], tau))[:, None]
 
 
 def _weak_delay(seg: WeakSegment, d: float) -> tuple[tuple[str, ...], np.ndarray]:
-    u, d = seg.signals['u'], int(d)
-    return ('delay',), (u - np.r_[np.full(d, u[0]), u[:-d]])[:, None]
+    u = seg.signals['u']
+    return ('delay',), (u - rs.delayed(u, int(d)))[:, None]
 
 
 def _weak_harmonic(seg: WeakSegment, n: float, weight: np.ndarray | None,
@@ -296,17 +290,12 @@ def _by_row(classic, weak_rows):
     return lambda c, p, m: weak_rows(c, p, m) if m.get('row') in ROW_KINDS else classic(c, p, m)
 
 
-def _coulomb(m: dict) -> float:
-    return abs(m.get('F_c', math.nan))
-
-
 def _register_weak_forms() -> None:
     """Give the registry's families their weak (Furuta-row) forms, and add drag and the bump.
 
     The two new families (and friction_level) are candidates on the Furuta rows only: the
     inverse models of the other kinds keep the library they were tested with.
     """
-    from . import residual as rs
     weak = {
         'constant_offset': dict(weak=lambda s, p: (('offset',), np.ones((len(s.signals['t']), 1)))),
         'position_spring': dict(weak=lambda s, p: (('k', 'k_phi0'), np.column_stack(
@@ -352,7 +341,7 @@ def _register_weak_forms() -> None:
         applies=lambda k: False, grid=_bump_grid, refine=True,
         weak=lambda s, p: (('bump',), (_shape(s) * bump(s.signals['phi'], *p))[:, None]),
         physical=lambda c, p, m: {'bump_amplitude': float(c[0]) / (
-            1.0 if m.get('row') in ROW_KINDS else _coulomb(m)),
+            1.0 if m.get('row') in ROW_KINDS else rs.coulomb_level(m)),
             'bump_centre_rad': p[0], 'bump_width_rad': p[1]}))
     # the model's friction levels are off: Coulomb and viscous corrections per direction
     rs.register(rs.Effect(
@@ -382,30 +371,26 @@ def heldout_rms(fit: list[WeakSegment], validation: list[WeakSegment], added: li
 
     The metric of every candidate, and of an oracle given the true form of an effect.
     """
-    from .residual import _stack, scaled_least_squares
-    X_f, y_f, _ = _stack(fit, added)
-    theta, _ = scaled_least_squares(X_f, y_f)
-    X_v, y_v, _ = _stack(validation, added)
+    X_f, y_f, _ = rs._stack(fit, added)
+    theta, _ = rs.scaled_least_squares(X_f, y_f)
+    X_v, y_v, _ = rs._stack(validation, added)
     return float(np.sqrt(np.mean((y_v - X_v @ theta) ** 2)))
 
 
-def _set_friction_shape(fit_arm: list[WeakSegment], others: list[WeakSegment],
-                        friction: FrictionParams | None) -> dict:
-    """The base friction as a per-sample shape for the friction-scaling effects (fit data only)."""
-    from .residual import scaled_least_squares
-    if friction is None:
-        theta, _ = scaled_least_squares(np.vstack([s.base for s in fit_arm]),
-                                        np.concatenate([s.y for s in fit_arm]))
-        fc_p, fc_n, fv_p, fv_n = (float(x) for x in theta)
-    for seg in fit_arm + others:
-        v = seg.signals['vel']
-        if friction is None:
-            vc = seg.signals['vel_c']
-            seg.signals['friction_shape'] = np.where(v > 0, fc_p + fv_p * vc, 0.0) + \
-                np.where(v < 0, -fc_n + fv_n * vc, 0.0)
-        else:
-            seg.signals['friction_shape'] = lugre.steady_state_force(v, friction)
-    return {} if friction is not None else {'F_c_pos': fc_p, 'F_c_neg': fc_n}
+def _set_fitted_friction_shape(fit_arm: list[WeakSegment], segs: list[WeakSegment]) -> dict:
+    """Where the friction is refitted: its levels (fit data only) as the per-sample shape.
+
+    With the model's friction held fixed, furuta_segments has set the shape already.
+    """
+    theta, _ = rs.scaled_least_squares(np.vstack([s.base for s in fit_arm]),
+                                    np.concatenate([s.y for s in fit_arm]))
+    fc_p, fc_n, fv_p, fv_n = (float(x) for x in theta)
+    runs = {id(seg.signals): seg.signals for seg in segs}  # the rows of a run share its signals
+    for signals in runs.values():
+        v, vc = signals['vel'], signals['vel_c']
+        signals['friction_shape'] = np.where(v > 0, fc_p + fv_p * vc, 0.0) + \
+            np.where(v < 0, -fc_n + fv_n * vc, 0.0)
+    return {'F_c_pos': fc_p, 'F_c_neg': fc_n}
 
 
 def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 10) -> list[dict]:
@@ -417,8 +402,7 @@ def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 1
     residual's correlation length. Against frequency: the strongest peak of its spectrum,
     flagged where it stands 30 times above the median level.
     """
-    from .residual import correlation_length
-    n_eff = max(len(r) / correlation_length(r), 1.0)
+    n_eff = max(len(r) / rs.correlation_length(r), 1.0)
     means = {name: np.concatenate([s.project(s.signals[key]).ravel() for s in segs])
              for name, key in (('φ', 'phi'), ('φ̇', 'vel'), ('θ', 'theta'), ('θ̇', 'theta_dot'))}
     out = []
@@ -458,7 +442,6 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
     rows' reports, the effects added over both, ordered by how much each lowered its row's
     held-out error, what structure remains, and one verdict sentence.
     """
-    from . import residual as rs
     rows, fitted = furuta_rows(fit_runs, validation_runs, plant=plant, friction=friction,
                                v_stick=v_stick, arm_half_width_s=arm_half_width_s,
                                pendulum_half_width_s=pendulum_half_width_s)
@@ -480,7 +463,6 @@ def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
                 arm_half_width_s: float = ARM_HALF_WIDTH_S,
                 pendulum_half_width_s: float = PENDULUM_HALF_WIDTH_S) -> tuple[dict, dict]:
     """Fit and held-out segments per row ({kind: (fit, validation)}), and the friction fitted."""
-    from . import residual as rs
     if not fit_runs:
         raise DataError('no run to fit')
     rows: dict = {k: ([], []) for k in ROW_KINDS}
@@ -497,8 +479,8 @@ def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
         elif not val:
             a, b = rs.split_blocks(fit[0])
             fit[:], val[:] = [a], [b]
-    fitted = _set_friction_shape(rows['furuta_arm'][0],
-                                 rows['furuta_arm'][1] + sum(rows['furuta_pendulum'], []), friction)
+    fitted = {} if friction is not None else _set_fitted_friction_shape(
+        rows['furuta_arm'][0], [seg for pair in rows.values() for side in pair for seg in side])
     return rows, fitted
 
 
@@ -529,11 +511,6 @@ def load_plant(path: str) -> FurutaParams:
     Refused with the file and the field named: no such file, no ``plant:`` section, a value
     missing or empty, one that is not physical (FurutaParams' own checks: > 0, finite).
     """
-    import pathlib
-
-    import yaml
-
-    from furuta_plant_sim.model import PlantParameterError
     try:
         doc = yaml.safe_load(pathlib.Path(path).read_text())
     except OSError as exc:
