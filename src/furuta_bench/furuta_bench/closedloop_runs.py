@@ -52,14 +52,22 @@ def tape_run(tape, *, decimate: int = 10, source: str = 'tape') -> Run:
                {'control_sample_time_s': s.sample_time})
 
 
+def pair_scenarios(effects: dict | None = None, *, seed: int = 0,
+                   quantization: float = ENCODER_4096) -> tuple[Scenario, Scenario]:
+    """The fit (60 s chirp) and validation (20 s step, next seed) scenarios of a pair."""
+    return (closed_loop_scenario(effects=effects, seed=seed, quantization=quantization),
+            closed_loop_scenario(effects=effects, cycle='step', duration_s=20.0, seed=seed + 1,
+                                 quantization=quantization))
+
+
 def simulated_pair(effects: dict | None = None, *, seed: int = 0,
                    quantization: float = ENCODER_4096) -> tuple[Run, Run]:
     """The fit and validation runs of the module docstring, in memory (no bags)."""
     from .lockstep import simulate
-    fit = simulate(scenario=closed_loop_scenario(effects=effects, seed=seed, quantization=quantization))
-    val = simulate(scenario=closed_loop_scenario(effects=effects, cycle='step', duration_s=20.0,
-                                                 seed=seed + 1, quantization=quantization))
-    return tape_run(fit, source='fit'), tape_run(val, source='validation')
+    fit, val = (tape_run(simulate(scenario=sc), source=name) for sc, name in
+                zip(pair_scenarios(effects, seed=seed, quantization=quantization),
+                    ('fit', 'validation'), strict=True))
+    return fit, val
 
 
 def record(scenario: Scenario, bag: str | pathlib.Path, *, decimate: int = 10) -> Run:
@@ -72,12 +80,10 @@ def record(scenario: Scenario, bag: str | pathlib.Path, *, decimate: int = 10) -
 
 def fit_and_validation(out_dir: str | pathlib.Path, effects: dict | None = None, *,
                        seed: int = 0, quantization: float = ENCODER_4096) -> tuple[Run, Run]:
-    """The pair of the module docstring under ``out_dir`` (fit.bag, validation.bag)."""
+    """The pair of the module docstring as bags under ``out_dir`` (fit/, validation/)."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fit = record(closed_loop_scenario(effects=effects, seed=seed, quantization=quantization),
-                 out / 'fit')
-    val = record(closed_loop_scenario(effects=effects, cycle='step', duration_s=20.0, seed=seed + 1,
-                                      quantization=quantization), out / 'validation')
+    fit, val = (record(sc, out / name) for sc, name in
+                zip(pair_scenarios(effects, seed=seed, quantization=quantization),
+                    ('fit', 'validation'), strict=True))
     return fit, val
-

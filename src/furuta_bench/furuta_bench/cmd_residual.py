@@ -30,6 +30,7 @@ from .residual_report import format_report
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta residual``."""
+    from . import weakform  # noqa: F401 -- registers the Furuta rows' effects, named in --effects
     from .residual import KINDS, REGISTRY
     parser.add_argument('data', nargs='+', metavar='DATA', help='bags, .csv or .mat files')
     parser.add_argument('--kind', choices=(*KINDS, 'furuta'),
@@ -43,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'the model\'s (Table C.2, or --model) fixed')
     parser.add_argument('--model', metavar='PARAMS.yaml',
                         help='identified friction (a friction_estimator parameters file, e.g. from '
-                        '`furuta identify --yaml`), held fixed; without it the friction is refitted')
+                        '`furuta identify --yaml`), held fixed; without it the friction is refitted '
+                        '(the furuta kind holds Table C.2 instead, unless --refit-friction)')
     parser.add_argument('--columns', nargs='+', metavar='NAME=COL')
     parser.add_argument('--units', nargs='+', metavar='NAME=UNIT')
     parser.add_argument('--set', nargs='+', metavar='KEY=VALUE', dest='meta',

@@ -151,6 +151,14 @@ def test_the_command_takes_bags_of_the_topic_contract_without_a_kind(tmp_path: p
     assert doc['added'][0]['effect'] == 'torque_ripple'
     assert doc['verdict'].startswith('added torque_ripple in the arm row')
     assert (tmp_path / 'report' / 'furuta_residual.png').stat().st_size > 10_000
+    # the families that exist for the Furuta rows only can be named in --effects
+    only = ('friction_bump', 'quadratic_drag')
+    out = run_cli(str(tmp_path / 'fit'), '--validate', str(tmp_path / 'validation'), '--json',
+                  '--effects', *only)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    tried = {c['effect'] for rep in doc['rows'].values() for st in rep['steps'] for c in st['candidates']}
+    assert tried == set(only), tried
 
 
 def test_bad_input_gets_one_line_and_status_2(tmp_path: pathlib.Path) -> None:
