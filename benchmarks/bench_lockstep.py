@@ -32,8 +32,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
 from furuta_controller.lq import design_lq
 from furuta_plant_sim import kernels as pk
 
@@ -86,7 +86,7 @@ def solve_ivp_loop(scenario: Scenario, seconds: float) -> tuple[float, np.ndarra
 
 IOSYS_SCRIPT = r'''
 import sys, time, numpy as np, control
-from furuta_bench.scenario import Scenario
+from furuta_bench.sim.scenario import Scenario
 from furuta_controller.lq import design_lq
 from furuta_plant_sim import kernels as pk
 s = Scenario()

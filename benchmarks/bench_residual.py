@@ -2,12 +2,12 @@
 
     . env.sh && python benchmarks/bench_residual.py          # about 2 min on 2 cores
 
-Runs of furuta_bench.closedloop_runs (Table C.2 plant balanced by LQ at 10 kHz, 2π/4096
+Runs of furuta_bench.sim.closedloop_runs (Table C.2 plant balanced by LQ at 10 kHz, 2π/4096
 encoders, device velocities, torque reported as commanded, 4 mNm PRBS dither, 1 kHz; fit on a
 60 s chirp, validated on a 20 s step run), one per undeclared effect, the same as the tests'.
 Side by side on each pair:
 
-- **weak form** (kept; furuta_bench.weakform): both rows of the plant's equations as momentum
+- **weak form** (kept; furuta_bench.analysis.weakform): both rows of the plant's equations as momentum
   balances against test functions, the model's friction held fixed;
 - **strong form**: the same data through the inverse models that differentiate the angles
   twice (Savitzky-Golay, 20 ms): ``--kind arm --set J_arm=...`` (the arm row alone) and
@@ -30,9 +30,9 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import numpy as np  # noqa: E402
 
-from furuta_bench import residual as rs  # noqa: E402
-from furuta_bench import weakform as wf  # noqa: E402
-from furuta_bench.closedloop_runs import simulated_pair  # noqa: E402
+from furuta_bench.analysis import residual as rs  # noqa: E402
+from furuta_bench.analysis import weakform as wf  # noqa: E402
+from furuta_bench.sim.closedloop_runs import simulated_pair  # noqa: E402
 from furuta_friction.params import FrictionParams  # noqa: E402
 from furuta_plant_sim.model import FurutaParams  # noqa: E402
 

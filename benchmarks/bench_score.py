@@ -3,7 +3,7 @@
 Side by side in one run on the same bag (`furuta sim`, thesis step cycle, every sample written:
 7 topics x 200 000 messages + markers, about 1.4 M messages):
 
-1. ``furuta_bench.score.score_bag`` (column reader + fixed-layout CDR views), median of 3 runs;
+1. ``furuta_bench.analysis.score.score_bag`` (column reader + fixed-layout CDR views), median of 3 runs;
 2. what one writes with rosbags alone: AnyReader over /furuta/measured_state, /furuta/reference
    and /furuta/cycle, ``deserialize`` of every message, arrays, windows, then the same
    ``error_matrix``.
@@ -24,9 +24,10 @@ import time
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-from furuta_bench import bagio, score
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.analysis import score
+from furuta_bench.bags import bagio
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
 from furuta_controller.metrics import error_matrix
 
 

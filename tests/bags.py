@@ -6,7 +6,7 @@ import pathlib
 
 from rosbags.highlevel import AnyReader
 
-from furuta_bench import bagio
+from furuta_bench.bags import bagio
 
 
 def anyreader_payloads(path: pathlib.Path) -> dict[str, list[tuple[int, bytes]]]:

@@ -16,9 +16,13 @@ pytest.importorskip('rclpy')
 from bags import anyreader_payloads  # noqa: E402
 from graph import FURUTA, Graph  # noqa: E402
 
-from furuta_bench import bagio, bagread, score  # noqa: E402
-from furuta_bench.lockstep import simulate  # noqa: E402
-from furuta_bench.scenario import Scenario  # noqa: E402
+from furuta_bench.analysis import score  # noqa: E402
+from furuta_bench.bags import (
+    bagio,  # noqa: E402
+    bagread,  # noqa: E402
+)
+from furuta_bench.sim.lockstep import simulate  # noqa: E402
+from furuta_bench.sim.scenario import Scenario  # noqa: E402
 
 
 def start_recorder(graph: Graph, out: pathlib.Path, *topics: str) -> subprocess.Popen:
@@ -46,7 +50,7 @@ def test_bench_runs_cycles_on_the_lockstep_graph_switches_models_and_records(
                             'schemes:=[none,lugre_freidovich]', 'repeats:=2', 'duration_s:=1.5',
                             'settle_s:=1.0', f'record_bag:={bag}')
         assert bench.wait(timeout=240) == 0, graph.logs()
-    lines, complete = __import__('furuta_bench.cmd_bag', fromlist=['describe']).describe(str(bag))
+    lines, complete = __import__('furuta_bench.cli.bag', fromlist=['describe']).describe(str(bag))
     assert complete, lines
     problems: list[str] = []
     windows = score.score_bag(bag, problems=problems)
@@ -171,7 +175,7 @@ def test_identified_parameters_load_into_the_friction_estimator(
     Ramps and constant moments on the simulated arm, identified; the node started with
     ``--params-file`` reports the identified F_c and F_v through its parameter service.
     """
-    from furuta_bench.identification import (
+    from furuta_bench.analysis.identification import (
         ArmSetup,
         chapter4_experiments,
         estimator_parameters,
@@ -209,8 +213,8 @@ def test_identification_experiments_on_the_graph_with_the_pendulum_detached(
     the bench's P-control and ramp experiments, recorded, and identified from the bags: k_u within
     1 % and F_s within 5 % of the simulated arm's (graph rate 1 kHz).
     """
-    from furuta_bench.dataio import load_runs
-    from furuta_bench.identification import identify_runs
+    from furuta_bench.analysis.dataio import load_runs
+    from furuta_bench.analysis.identification import identify_runs
     from furuta_friction.params import FrictionParams
     bags = {'p_oscillation': tmp_path / 'p', 'ramp': tmp_path / 'ramp'}
     with Graph(ros_env, tmp_path) as graph:

@@ -1,7 +1,7 @@
 """Every core module imports without rclpy (issue: Cores): pure cores, thin nodes.
 
 Nodes are the modules named ``*_node.py``, node plumbing is ``ros_*.py``; everything else in the
-five Python packages is a core (or a plain tool on the cores) and must import with rclpy made
+six Python packages is a core (or a plain tool on the cores) and must import with rclpy made
 unimportable.
 """
 
@@ -13,6 +13,7 @@ import pytest
 from conftest import WORKSPACE
 
 PACKAGES = ['furuta_friction', 'furuta_plant_sim', 'furuta_controller', 'furuta_hw_bridge',
+            'furuta_ros_support',
             'furuta_bench']
 
 

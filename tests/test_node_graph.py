@@ -17,8 +17,8 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from graph import Graph, spin_until  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from furuta_friction.ros_support import state_message, torque_message  # noqa: E402
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
+from furuta_ros_support.ros_plumbing import state_message, torque_message  # noqa: E402
 
 
 @pytest.fixture

@@ -21,11 +21,11 @@ import time
 
 import numpy as np
 
-from furuta_bench import score
-from furuta_bench.cmd_sweep import progress_bar
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
-from furuta_bench.sweep import Sweep, SweepRun, repeated, run_sweep
+from furuta_bench.analysis import score
+from furuta_bench.cli.sweep import progress_bar
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
+from furuta_bench.sim.sweep import Sweep, SweepRun, repeated, run_sweep
 
 SCHEMES = ('none', 'coulomb', 'dahl', 'lugre_freidovich', 'lugre_observer_freidovich')
 CYCLES = ('zero', 'step', 'chirp')

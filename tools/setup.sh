@@ -140,7 +140,7 @@ EOF
 chmod +x "$venv/bin/furuta"
 
 # fill numba's caches again, so that nodes and runs start without compiling
-( . "$ws/env.sh" && "$venv/bin/python" -m furuta_bench.warmup ) || die "kernel warm-up failed"
+( . "$ws/env.sh" && "$venv/bin/python" -m furuta_bench.sim.warmup ) || die "kernel warm-up failed"
 
 elapsed=$(awk -v a="$started" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
 say "done in ${elapsed} s: . env.sh  (or .venv/bin/furuta --help)"

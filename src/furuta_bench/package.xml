@@ -15,6 +15,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>furuta_interfaces</exec_depend>
+  <exec_depend>furuta_ros_support</exec_depend>
   <exec_depend>furuta_controller</exec_depend>
   <exec_depend>furuta_plant_sim</exec_depend>
   <exec_depend>furuta_friction</exec_depend>

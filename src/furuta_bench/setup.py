@@ -23,8 +23,8 @@ setup(
     entry_points={
         'console_scripts': [
             'furuta = furuta_bench.cli:main',
-            'recorder = furuta_bench.recorder_node:main',
-            'player = furuta_bench.player_node:main',
+            'recorder = furuta_bench.bags.recorder_node:main',
+            'player = furuta_bench.bags.player_node:main',
             'bench = furuta_bench.bench_node:main',
         ],
     },

@@ -95,6 +95,10 @@ class BenchSequencer:
             self.index += 1
         self.phase = 'switch'
 
+    def step_state(self, t_ns: int, x: tuple[float, float, float, float]) -> Action:
+        """:meth:`step` for the state ``x`` stamped ``t_ns`` (the bench node's call)."""
+        return self.step(t_ns)
+
     def step(self, t_ns: int) -> Action:
         """Action for the state stamped t_ns."""
         run = self.current
@@ -173,6 +177,10 @@ class ExperimentSequencer:
         self._last_t: int | None = None
         self.skipped: list[tuple[Run, str]] = []  # the bench's report; nothing is ever skipped here
 
+    def step_state(self, t_ns: int, x: tuple[float, float, float, float]) -> IdAction:
+        """:meth:`step` for the state ``x`` = (φ, φ̇, θ, θ̇) stamped ``t_ns``."""
+        return self.step(t_ns, x[0], x[1])
+
     def step(self, t_ns: int, phi: float, phi_dot: float) -> IdAction:
         """Moment and markers for the state (t_ns, φ, φ̇)."""
         dt = 0.0 if self._last_t is None else (t_ns - self._last_t) * 1e-9
@@ -209,3 +217,44 @@ class ExperimentSequencer:
         err = level - phi_dot
         self._integral += err * dt
         return self.gains[0] * err + self.gains[1] * self._integral
+
+
+def describe_run(run: Run) -> str:
+    """``cycle/scheme repeat r``, as the bench logs a run."""
+    return f'{run.cycle}/{run.scheme} repeat {run.repeat}'
+
+
+def describe_marker(event: int, run: Run, stamp_ns: int) -> str:
+    """One log line of a cycle marker."""
+    return f'{"START" if event == START else "END"} {describe_run(run)} at {stamp_ns * 1e-9:.3f} s'
+
+
+def sequencer_from_parameters(v: dict) -> BenchSequencer | ExperimentSequencer:
+    """The bench's sequencer for its parameter values ``v`` (the bench node's SPECS)."""
+    if v['experiment'] != 'cycles':
+        return ExperimentSequencer(v['experiment'], list(v['levels']), v['repeats'],
+                                   duration_s=v['duration_s'], settle_s=v['settle_s'], k_u=v['k_u'])
+    a = v['step_amplitude_rad']
+    references = {'step': Reference('step', amplitude=a, period=v['step_period_s']),
+                  'chirp': Reference('chirp', amplitude=a, c1=v['chirp_c1'])}
+    return BenchSequencer(bench_plan(list(v['cycles']), list(v['schemes']), v['repeats']),
+                          duration_s=v['duration_s'], settle_s=v['settle_s'], references=references)
+
+
+class MarkerStamps:
+    """Stamps of the cycle markers: the window is exactly [START, START + duration).
+
+    START is stamped with the state that opened the window; END comes at the first state at or
+    after the window's end but is stamped START + duration, however many states were not seen.
+    """
+
+    def __init__(self, duration_ns: int) -> None:
+        self.duration_ns = duration_ns
+        self._start_ns = 0
+
+    def stamp(self, event: int, t_ns: int) -> int:
+        """Stamp [ns] of a marker ``event`` emitted at the state stamped ``t_ns``."""
+        if event == START:
+            self._start_ns = t_ns
+            return t_ns
+        return self._start_ns + self.duration_ns

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from bags import anyreader_payloads
 
-from furuta_bench import bagio, bagread, cdr
-from furuta_bench.bagwriter import SegmentedBagWriter
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.bags import bagio, bagread
+from furuta_bench.bags.bagwriter import SegmentedBagWriter
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
+from furuta_ros_support import cdr
 
 STATE = '/furuta/measured_state'
 ESTIMATE = '/furuta/friction_estimate'

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from furuta_bench import bagio, cdr
-from furuta_bench.scenario import Scenario
-from furuta_bench.sweep import run_sweep, sweep_from_mapping
+from furuta_bench.bags import bagio
+from furuta_bench.sim.scenario import Scenario
+from furuta_bench.sim.sweep import run_sweep, sweep_from_mapping
 from furuta_controller.metrics import error_matrix
+from furuta_ros_support import cdr
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
 

@@ -11,8 +11,14 @@ import pytest
 import yaml
 from shared_data import DATA
 
-from furuta_bench import dataio
-from furuta_bench.identification import ArmSetup, chapter4_experiments, identify_runs, tape_run, write_arm_bag
+from furuta_bench.analysis import dataio
+from furuta_bench.analysis.identification import (
+    ArmSetup,
+    chapter4_experiments,
+    identify_runs,
+    tape_run,
+    write_arm_bag,
+)
 from furuta_friction import identify as idf
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.arm import ArmEffects, ramp_to, simulate_arm
@@ -90,7 +96,7 @@ def test_the_assembled_set_is_judged_by_eq_1_5_and_loads_as_estimator_parameters
     Table C.2 violates 1.5 at small |v| (as the thesis's set does); the YAML is a valid
     friction_estimator parameters file whose values make a FrictionParams.
     """
-    from furuta_bench.identification import estimator_parameters
+    from furuta_bench.analysis.identification import estimator_parameters
     result = chapter4_result()
     assert result['verdict']['passive_1_5'] is False and result['verdict']['dissipative'] is True
     doc = yaml.safe_load(estimator_parameters(result))

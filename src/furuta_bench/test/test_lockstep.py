@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
 from furuta_controller.metrics import error_matrix
 
 FIELDS = ('true_state', 'measured_state', 'estimated_state', 'friction_estimate', 'friction_z',
@@ -56,8 +56,8 @@ def test_pure_python_kernels_equal_compiled_kernels() -> None:
     """NUMBA_DISABLE_JIT=1 (plain Python) reproduces the compiled run."""
     changes = {'estimator.model': 'lugre', 'controller.feedback': 'observer',
                'effects.position_friction_amplitude': 0.2, 'duration': 0.2}
-    code = ('import json, sys; from furuta_bench.lockstep import simulate; '
-            'from furuta_bench.scenario import Scenario; '
+    code = ('import json, sys; from furuta_bench.sim.lockstep import simulate; '
+            'from furuta_bench.sim.scenario import Scenario; '
             f'tape = simulate(scenario=Scenario().with_changes(**{changes!r}), backend="compiled"); '
             'print(json.dumps({f: getattr(tape, f).tolist() for f in %r}))' % (FIELDS,))
     env = dict(os.environ, NUMBA_DISABLE_JIT='1')

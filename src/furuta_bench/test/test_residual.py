@@ -10,11 +10,11 @@ import pytest
 import yaml
 from shared_data import DATA
 
-from furuta_bench import dataio
-from furuta_bench import residual as rs
-from furuta_bench.identification import excitation_run
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.analysis import dataio, free_arm
+from furuta_bench.analysis import residual as rs
+from furuta_bench.analysis.identification import excitation_run
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.arm import ArmEffects
 
@@ -114,7 +114,7 @@ def test_closing_the_loop_lowers_q11_on_the_simulator_carrying_the_effect(tmp_pa
     estimator's parameters (and read back from YAML), and the cycles re-run on the Furuta plant
     carrying the same effect: Q11 with the extended model is below Q11 with the model as it was.
     """
-    from furuta_bench.closeloop import close_the_loop
+    from furuta_bench.analysis.closeloop import close_the_loop
     result = close_the_loop(cycles=('zero', 'step'))
     assert result['report']['added'][0]['effect'] == 'position_friction'
     path = tmp_path / 'extended.yaml'
@@ -145,7 +145,7 @@ def test_cable_return_needs_a_spring_to_explain_where_the_arm_goes_and_stops() -
     the simulation fitted on the first 60 % of the motion predicts the rest: held-out φ error
     1.47 -> 0.053 rad, and the resting angle within 0.05 rad of the measured 0.101 rad.
     """
-    result = rs.free_response(cable_run())
+    result = free_arm.free_response(cable_run())
     assert result['steps'][0]['chosen'] == 'position_spring'
     before, after = result['before'], result['after']
     assert after['terms'][0] == 'position_spring'

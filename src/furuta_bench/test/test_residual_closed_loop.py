@@ -1,6 +1,6 @@
 """The residual search on the pendulum's own closed-loop runs, measured by digital-rig sensors.
 
-Runs of furuta_bench.closedloop_runs: Table C.2 plant balanced by LQ at 10 kHz, 2π/4096 encoders,
+Runs of furuta_bench.sim.closedloop_runs: Table C.2 plant balanced by LQ at 10 kHz, 2π/4096 encoders,
 device velocities (first difference, 50 Hz), the torque reported as commanded, a 4 mNm PRBS
 dither, recorded at 1 kHz; fit on a 60 s chirp, validated on a separate 20 s step run. The tool
 is told nothing of the effect in the plant.
@@ -21,11 +21,16 @@ import subprocess
 import numpy as np
 import pytest
 
-from furuta_bench import weakform as wf
-from furuta_bench.closedloop_runs import closed_loop_scenario, fit_and_validation, simulated_pair, tape_run
-from furuta_bench.dataio import load_bag
-from furuta_bench.lockstep import simulate
-from furuta_bench.residual import Added
+from furuta_bench.analysis import weakform as wf
+from furuta_bench.analysis.dataio import load_bag
+from furuta_bench.analysis.residual import Added
+from furuta_bench.sim.closedloop_runs import (
+    closed_loop_scenario,
+    fit_and_validation,
+    simulated_pair,
+    tape_run,
+)
+from furuta_bench.sim.lockstep import simulate
 from furuta_plant_sim.model import FurutaParams
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
@@ -89,7 +94,11 @@ def test_the_clean_run_gets_nothing_added(clean_pair) -> None:
 
 @pytest.mark.parametrize('case', sorted(CASES))
 def test_an_undeclared_effect_is_found_sized_and_lowers_the_error(case: str) -> None:
-    """Ranked first, sizes within tolerance, at least half the oracle's error reduction."""
+    """Ranked first, sizes within tolerance, at least half the oracle's error reduction.
+
+    A continuous grid value (a lag, a bump's centre and width) comes with its standard error,
+    under a tenth of the value and, where the family is the truth's, holding it within 4 σ.
+    """
     effects, names, row, truth, checks = CASES[case]
     fit, val = simulated_pair(effects)
     rows, _ = wf.furuta_rows([fit], [val], plant=PLANT)
@@ -111,11 +120,16 @@ def test_an_undeclared_effect_is_found_sized_and_lowers_the_error(case: str) -> 
             assert value == pytest.approx(check[1], rel=check[2]), (check, value)
     other = 'pendulum' if row == 'arm' else 'arm'
     assert report['rows'][other]['added'] == [], report['verdict']
+    if first['param_std'] is not None:  # a continuous grid value: its standard error is given
+        values, stds = np.atleast_1d(first['param']), np.asarray(first['param_std'])
+        assert np.all(np.isfinite(stds)) and np.all(stds > 0) and np.all(stds < 0.1 * np.abs(values))
+        if first['effect'] == truth.name:  # the truth within four standard errors
+            assert np.all(np.abs(values - np.atleast_1d(truth.param)) <= 4 * stds), (values, stds)
 
 
 def test_the_bag_of_a_run_reads_as_the_in_memory_run(tmp_path: pathlib.Path) -> None:
     """tape_run (used above to skip bag writing) gives what load_bag reads from the bag."""
-    from furuta_bench.bagio import write_tape
+    from furuta_bench.bags.bagio import write_tape
     tape = simulate(scenario=closed_loop_scenario(duration_s=2.0, effects={'actuator_lag': 0.01}))
     write_tape(tape, tmp_path / 'bag', decimate=10)
     from_bag, direct = load_bag(tmp_path / 'bag'), tape_run(tape)
@@ -129,7 +143,7 @@ def test_the_bag_of_a_run_reads_as_the_in_memory_run(tmp_path: pathlib.Path) -> 
 
 def test_the_example_scenario_file_is_the_closed_loop_scenario() -> None:
     """examples/scenario_closed_loop_sensors.yaml is what the tests run."""
-    from furuta_bench.scenario import load_scenario
+    from furuta_bench.sim.scenario import load_scenario
     path = pathlib.Path(__file__).resolve().parents[3] / 'examples' / 'scenario_closed_loop_sensors.yaml'
     assert load_scenario(path) == closed_loop_scenario()
 
@@ -163,10 +177,11 @@ def test_the_command_takes_bags_of_the_topic_contract_without_a_kind(tmp_path: p
 
 def test_bad_input_gets_one_line_and_status_2(tmp_path: pathlib.Path) -> None:
     """No torque topic, a plant file missing a value or with a non-physical one, a short run."""
-    from furuta_bench.bagio import write_tape
+    from furuta_bench.bags.bagio import write_tape
     tape = simulate(scenario=closed_loop_scenario(duration_s=3.0))
     write_tape(tape, tmp_path / 'short', decimate=10)
-    from furuta_bench import bagio, cdr
+    from furuta_bench.bags import bagio
+    from furuta_ros_support import cdr
     stamps = np.round(tape.t[::10] * 1e9).astype(np.int64)
     bagio.write_streams(tmp_path / 'no_torque', stamps, {
         '/furuta/measured_state': cdr.encode_furuta_states(stamps, tape.measured_state[::10])})

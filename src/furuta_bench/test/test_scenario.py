@@ -5,7 +5,7 @@ import pathlib
 import pytest
 import yaml
 
-from furuta_bench.scenario import (
+from furuta_bench.sim.scenario import (
     Scenario,
     ScenarioError,
     load_scenario,

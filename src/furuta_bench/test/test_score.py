@@ -10,11 +10,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from furuta_bench import bagio, score
-from furuta_bench.bagwriter import SegmentedBagWriter
-from furuta_bench.lockstep import simulate
-from furuta_bench.scenario import Scenario
+from furuta_bench.analysis import score
+from furuta_bench.bags import bagio
+from furuta_bench.bags.bagwriter import SegmentedBagWriter
 from furuta_bench.sequencer import END, START, BenchSequencer, Run, bench_plan
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario
 from furuta_controller.metrics import repeat_statistics
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'

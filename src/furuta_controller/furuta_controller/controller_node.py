@@ -1,6 +1,7 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
-For each sample it waits for the state it feeds back (measured, or the observer's per
+The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: for each
+sample it waits for the state it feeds back (measured, or the observer's per
 ``observed``) and, with ``use_friction``, the friction estimate of the same stamp
 (``friction_sync: latest`` takes the newest estimate instead, one hop less in real time); then
 ``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), clamp to
@@ -14,13 +15,11 @@ a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from furuta_friction.ros_support import (
+from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
     ParameterSnapshot,
@@ -30,12 +29,9 @@ from furuta_friction.ros_support import (
     spin,
     subscribe_raw,
 )
-from furuta_plant_sim.model import FurutaParams
 
-from .filters import FirstOrderLowPass
-from .lq import LQDesign, design_lq
-from .safety import FaultLatch, all_finite, is_stale, safe_torque
-from .swingup import SwingUpController
+from .control_loop import StampedControlLoop, build_settings
+from .safety import is_stale
 
 SPECS = [
     ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
@@ -63,49 +59,16 @@ SPECS = [
 ARM_AFTER_STATES = 100
 
 
-@dataclasses.dataclass(frozen=True)
-class ControllerSettings:
-    """Parameter snapshot: the designed law and the limits."""
-
-    lq: LQDesign
-    plant: FurutaParams
-    observed: tuple[bool, bool, bool, bool]
-    use_friction: bool
-    wait_for_friction: bool
-    filter_hz: float
-    swing_up: bool
-    stale_periods: int
-    sample_time: float
-
-
-def build_settings(v: dict) -> ControllerSettings:
-    """Design the LQ law for the snapshot (python-control); refusals name the parameter."""
-    if len(v['Q_diag']) != 4 or len(v['observed']) != 4:
-        raise ValueError(f"Q_diag = {list(v['Q_diag'])!r} / observed = {list(v['observed'])!r}: "
-                         'need 4 entries each')
-    plant = FurutaParams(k_u=float(v['k_u']), u_max=float(v['u_max']))
-    lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
-                   sample_time=float(v['sample_time']))
-    return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
-                              v['use_friction'], v['friction_sync'] == 'same_stamp',
-                              float(v['filter_hz']), v['swing_up'],
-                              int(v['stale_periods']), float(v['sample_time']))
-
-
 class ControllerNode(Node):
-    """Thin adapter over LQDesign / SwingUpController, FirstOrderLowPass and the safety core."""
+    """Thin adapter over StampedControlLoop (the law, the filter, the fault latch) and the watchdog."""
 
     def __init__(self) -> None:
         super().__init__('controller')
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
-        self.latch = FaultLatch()
-        self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
-        self._friction: dict[int, float] = {}
-        self._latest_friction = 0.0
-        self._reference = np.zeros(4)
+        self.loop = StampedControlLoop()
+        self.latch = self.loop.latch
         self._last_state_ns: int | None = None
         self._states_seen = 0
-        self._active = None
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
         self._status = StatusPublisher(self, 'controller', 'furuta')
         subscribe_raw(self, 'state', '/furuta/measured_state',
@@ -125,7 +88,7 @@ class ControllerNode(Node):
         self.create_timer(0.1, self._publish_status)
 
     def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
-        self._reference = np.array(x)
+        self.loop.reference = np.array(x)
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float], key: str) -> None:
         if key == 'measured':
@@ -134,48 +97,14 @@ class ControllerNode(Node):
             self._states_seen += 1
             if self._states_seen >= ARM_AFTER_STATES:
                 self._last_state_ns = self._clock_ns()
-        self._states[key][ns] = x
-        self._try_compute(ns)
+        self._publish(ns, self.loop.on_state(self.settings.current, ns, x, key))
 
     def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
-        self._latest_friction = torque
-        if self.settings.current.wait_for_friction:
-            self._friction[ns] = torque
-            self._try_compute(ns)
+        self._publish(ns, self.loop.on_friction(self.settings.current, ns, torque))
 
-    def _try_compute(self, ns: int) -> None:
-        s = self.settings.current
-        if s is not self._active:
-            self._active = s
-            self._law = SwingUpController(s.plant, s.lq) if s.swing_up else s.lq
-            self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
-        need_estimated = any(s.observed)
-        if ns not in self._states['measured'] or (need_estimated and ns not in
-                                                   self._states['estimated']):
-            return
-        if s.use_friction and s.wait_for_friction and ns not in self._friction:
-            return
-        measured = self._states['measured'].pop(ns)
-        estimated = self._states['estimated'].pop(ns, measured)
-        if not s.use_friction:
-            friction = 0.0
-        elif s.wait_for_friction:
-            friction = self._friction.pop(ns)
-        else:
-            friction = self._latest_friction
-        for buffer in (*self._states.values(), self._friction):  # drop what can no longer match
-            for old in [k for k in buffer if k < ns]:
-                del buffer[old]
-        x = np.where(s.observed, estimated, measured)
-        if not all_finite([*x, friction, *self._reference]):
-            self.latch.trip('non-finite input (state, friction estimate or reference)')
-        torque = self._law.torque(x, self._reference) + friction
-        if self._filter:
-            torque = self._filter.step(torque)
-        torque, finite = safe_torque(torque, s.plant.torque_limit)
-        if not finite:
-            self.latch.trip('non-finite torque')
-        self._pub.publish(ns, 0.0 if self.latch.active else torque)
+    def _publish(self, ns: int, torque: float | None) -> None:
+        if torque is not None:
+            self._pub.publish(ns, torque)
 
     def _clock_ns(self) -> int:
         return self.get_clock().now().nanoseconds

@@ -13,7 +13,8 @@ import dataclasses
 import numpy as np
 from rclpy.node import Node
 
-from furuta_friction.ros_support import (
+from furuta_plant_sim.model import FurutaParams
+from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
     SAMPLE_QOS,
@@ -23,7 +24,6 @@ from furuta_friction.ros_support import (
     spin,
     subscribe_raw,
 )
-from furuta_plant_sim.model import FurutaParams
 
 from .observer import HighGainObserver, high_gain_matrix, load_kernels
 

@@ -16,11 +16,8 @@ import dataclasses
 from rclpy.node import Node
 
 from furuta_interfaces.msg import FrictionEstimate
-
-from . import wire
-from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
-from .params import FrictionParams
-from .ros_support import (
+from furuta_ros_support import cdr
+from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     PUBLISHER_QOS,
     REALTIME_PRIORITY,
@@ -30,6 +27,9 @@ from .ros_support import (
     spin,
     subscribe_raw,
 )
+
+from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
+from .params import FrictionParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,7 +127,7 @@ class FrictionEstimatorNode(Node):
                                       velocity_error=phi_dot - self._reference[1],
                                       position=phi)
         self._last_output = torque
-        self._pub.publish(wire.encode_friction(ns, settings.model, torque, self._estimator.z,
+        self._pub.publish(cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
                                                phi_dot))
 
 

@@ -24,9 +24,9 @@ import time
 import tty
 
 from furuta_friction.params import FrictionParams
-from furuta_friction.realtime import set_fifo_priority
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant, load_kernels
+from furuta_ros_support.realtime import set_fifo_priority
 
 from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, volts_to_counts
 from .scaling import DeviceScaling

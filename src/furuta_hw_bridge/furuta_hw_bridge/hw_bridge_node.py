@@ -8,19 +8,20 @@ Watchdogs on both sides: the device zeroes its output when commands stop; the br
 when /furuta/arm_torque stops for ``watchdog_ms`` and reports a fault on /furuta/status when
 sensor frames stop or the line is lost, latched until ``~/clear_fault``. Frames with a bad CRC
 are counted and dropped; of several frames read at once only the newest is published (the rest
-are counted as skipped), so a backlog cannot turn into a standing delay.
+are counted as skipped), so a backlog cannot turn into a standing delay. Those decisions are
+:class:`~furuta_hw_bridge.bridge.BridgeCore`'s; this node owns the port, its reader thread and
+the topics.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 
 import serial
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from furuta_friction.ros_support import (
+from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
     ParameterSnapshot,
@@ -32,8 +33,8 @@ from furuta_friction.ros_support import (
     subscribe_raw,
 )
 
-from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, counts_to_volts
-from .scaling import DeviceScaling, ThetaSelector
+from .bridge import BridgeCore, build_settings
+from .frames import CommandFrame
 
 SPECS = [
     ParamSpec('port', '/dev/ttyUSB0', 'serial device of the interface board'),
@@ -48,14 +49,8 @@ SPECS = [
 ]
 
 
-def build_settings(v: dict) -> DeviceScaling:
-    """Scaling snapshot; refusals name the parameter."""
-    return dataclasses.replace(DeviceScaling(), k_u=float(v['k_u']), u_max=float(v['u_max']),
-                               encoder_counts_per_rev=int(v['encoder_counts_per_rev']))
-
-
 class HwBridgeNode(Node):
-    """Thin adapter: serial frames <-> contract topics."""
+    """Thin adapter: serial frames <-> contract topics, over BridgeCore."""
 
     def __init__(self) -> None:
         super().__init__('hw_bridge')
@@ -64,15 +59,7 @@ class HwBridgeNode(Node):
         # reads block for at most 10 ms, so the reader thread sleeps until bytes arrive
         self.port = serial.Serial(values['port'], values['baud'], timeout=0.01)
         self.port.reset_input_buffer()  # frames queued before we opened are history, not state
-        self.frames_skipped = 0
-        self.parser = FrameParser()
-        self.theta = ThetaSelector(values['theta_source'])
-        self.watchdog_ns = int(values['watchdog_ms'] * 1e6)
-        self._seq = 0
-        self._last_frame_ns = self._last_command_ns = None
-        self._device_flags = 0
-        self._faults: list[str] = []
-        self._watchdog_armed = False
+        self.core = BridgeCore(values['theta_source'], int(values['watchdog_ms'] * 1e6))
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._status = StatusPublisher(self, 'hw_bridge', self.port.port)
@@ -86,7 +73,7 @@ class HwBridgeNode(Node):
 
     def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Forget the latched faults; one still true comes back at the next watchdog check."""
-        cleared, self._faults = self._faults, []
+        cleared = self.core.clear()
         response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
         return response
 
@@ -98,21 +85,18 @@ class HwBridgeNode(Node):
         try:
             self.port.write(frame.encode())
         except (serial.SerialException, OSError):
-            if 'serial line lost' not in self._faults:
-                self._faults.append('serial line lost')
+            self.core.fault('serial line lost')
             return False
         return True
 
-    def _send(self, torque: float, stamp: int) -> None:
-        counts, volts = self.settings.current.torque_to_command(torque)
-        if not self._write(CommandFrame(self._seq, counts, FLAG_ENABLE)):
-            return
-        self._seq += 1
-        self._applied_pub.publish(stamp, volts / self.settings.current.k_u)
+    def _send(self, torque: float, stamp: int, now: int | None = None) -> None:
+        frame, applied = self.core.command(torque, self.settings.current, now)
+        if self._write(frame):
+            self.core.sent()
+            self._applied_pub.publish(stamp, applied)
 
     def _on_command(self, stamp: int, torque: float) -> None:
-        self._last_command_ns = self._now()
-        self._send(torque, stamp)
+        self._send(torque, stamp, self._now())
 
     def _read_loop(self) -> None:
         while self._running:
@@ -123,54 +107,25 @@ class HwBridgeNode(Node):
                     self.get_logger().error('serial line lost')
                 return
             if data:
-                self._handle(data)
-
-    def _handle(self, data: bytes) -> None:
-        s = self.settings.current
-        sensors = [f for f in self.parser.feed(data) if isinstance(f, SensorFrame)]
-        # the loop must act on the newest sample: older frames in the same read would only add
-        # delay (a backlog never drains when read at the rate it is written)
-        self.frames_skipped += max(0, len(sensors) - 1)
-        for frame in sensors[-1:]:
-            now = self._now()
-            self._last_frame_ns = now
-            self._device_flags = frame.flags
-            theta = self.theta.select(counts_to_volts(frame.pot_360) * s.pot_360_rad_per_volt,
-                                      counts_to_volts(frame.pot_top) * s.pot_top_rad_per_volt)
-            self._state_pub.publish(now, (
-                s.encoder_to_phi(frame.encoder),
-                counts_to_volts(frame.vel_arm) * s.arm_velocity_rad_s_per_volt,
-                theta,
-                counts_to_volts(frame.vel_pendulum) * s.pendulum_velocity_rad_s_per_volt))
+                now = self._now()
+                x = self.core.newest_state(data, self.settings.current, now)
+                if x is not None:
+                    self._state_pub.publish(now, x)
 
     def _watchdog(self) -> None:
         now = self._now()
-        if not self._watchdog_armed:
-            # the frame watchdog counts from its first check: a gap while the node was still
-            # starting is not the device's, and a device that never sends a frame trips it too
-            # (before, with no frame ever, nothing was checked)
-            self._watchdog_armed = True
-            self._last_frame_ns = now
-        if self._last_command_ns is not None and now - self._last_command_ns > self.watchdog_ns:
+        if self.core.watchdog(now):
             self._send(0.0, now)  # the controller went quiet: no torque
-        if now - self._last_frame_ns > self.watchdog_ns:  # set when the watchdog armed
-            if 'no sensor frames' not in self._faults:
-                self._faults.append('no sensor frames')
 
     def _publish_status(self) -> None:
-        faults = self._faults + (['device watchdog tripped'] if
-                                 self._device_flags & FLAG_WATCHDOG else [])
-        self._status.publish(faults, {'frames_ok': str(self.parser.frames_ok),
-                                      'bad_crc': str(self.parser.bad_crc),
-                                      'frames_skipped': str(self.frames_skipped),
-                                      'theta_from_top': str(self.theta.using_top).lower()})
+        self._status.publish(*self.core.status())
 
     def destroy_node(self) -> None:
         """Leave the motor without torque, then close the port."""
         self._running = False
         try:
             # zero straight to the line: publishing is no longer possible during shutdown
-            self._write(CommandFrame(self._seq, 0, FLAG_ENABLE))
+            self._write(self.core.zero_frame())
             self._reader.join(timeout=1.0)
             self.port.close()
         finally:

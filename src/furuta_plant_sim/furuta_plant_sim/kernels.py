@@ -31,7 +31,7 @@ N_DYNAMICS = 6
 PHI, PHI_DOT, THETA, THETA_DOT, Z_F, Q, Q_DOT = range(7)
 N_PLANT_STATE = 7
 
-# plant-effects vector layout (furuta_bench.scenario.PlantEffects.vector)
+# plant-effects vector layout (furuta_bench.sim.scenario.PlantEffects.vector)
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
  RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
  BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG) = range(18)

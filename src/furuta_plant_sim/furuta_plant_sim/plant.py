@@ -1,6 +1,6 @@
 """The simulated plant: mechanics, the arm joint's LuGre friction and the unmodelled effects.
 
-Used unchanged by the fast runner (furuta_bench.lockstep) and the plant_sim node; the equations
+Used unchanged by the fast runner (furuta_bench.sim.lockstep) and the plant_sim node; the equations
 are the kernels of :mod:`furuta_plant_sim.kernels`.
 """
 

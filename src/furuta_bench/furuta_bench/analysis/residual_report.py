@@ -1,0 +1,152 @@
+"""Reports of the residual search as text, JSON and plots.
+
+:func:`format_report` prints one search (furuta_bench.analysis.residual.find_effects). For the Furuta
+plant in closed loop (furuta_bench.analysis.weakform) one verdict heads each form; the rows (arm,
+pendulum) follow with their searches. The plots show each row's held-out weak-form residual
+before and after the effects added, against time, φ, φ̇, θ, θ̇ (window means) and frequency,
+so structure that no effect explains can be seen.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import numpy as np
+
+
+def format_param(p: float | tuple | None) -> str:
+    """A grid value: a number, or a tuple of them (a bump's centre and width)."""
+    if isinstance(p, (tuple, list)):
+        return '(' + ', '.join(f'{x:.4g}' for x in p) + ')'
+    return f'{p:.4g}'
+
+
+def format_report(report: dict) -> str:
+    """Text summary."""
+    unit = report['unit']
+    lines = [f'kind {report["kind"]}: fitted on {report["fit_samples"]} samples, held out '
+             f'{report["validation_samples"]}']
+    for step in report['steps']:
+        lines.append(f'  round: {step["reason"]}')
+        for c in step['candidates'][:5]:
+            if 'reduction' in c:
+                p = '' if c['param'] is None else f' (at {format_param(c["param"])})'
+                lines.append(f'      {c["effect"]:<24}{p:<16} held-out error −{100 * c["reduction"]:5.1f} %'
+                             f'  BIC gain {c["heldout_bic_gain"]:9.1f}')
+            else:
+                lines.append(f'      {c["effect"]:<24} {c["note"]}')
+    for e in report['added']:
+        phys = ', '.join(f'{k} = {v:.4g}' for k, v in e['physical'].items())
+        coefs = ', '.join(f'{k.split(".")[-1]} = {v:.3g} ± {e["std"][k]:.2g}'
+                          for k, v in e['coefficients'].items())
+        if e.get('param_std'):
+            values = e['param'] if isinstance(e['param'], (tuple, list)) else [e['param']]
+            phys += ' (grid value ' + ', '.join(f'{v:.4g} ± {s:.2g}' for v, s in
+                                                  zip(values, e['param_std'], strict=True)) + ')'
+        lines.append(f'  added {e["effect"]}: {phys}  [{coefs}]')
+    lines.append(f'  held-out RMS residual: {report["validation_rms_before"]:.4g} -> '
+                 f'{report["validation_rms_after"]:.4g} {unit} '
+                 f'(−{100 * report["error_reduction"]:.1f} %); relative '
+                 f'{100 * report["validation_relative_before"]:.2f} % -> '
+                 f'{100 * report["validation_relative_after"]:.2f} %')
+    lines.append(f'  verdict: {report["verdict"]}')
+    return '\n'.join(lines)
+
+
+
+def furuta_json(report: dict) -> dict:
+    """JSON-ready report: the verdict first, per-sample residuals left out."""
+    rows = {row: {k: v for k, v in rep.items() if not k.startswith('residual_') and k != 'segments'}
+            for row, rep in report['rows'].items()}
+    return {'verdict': report['verdict'], 'kind': report['kind'], 'unit': report['unit'],
+            'metric': 'held-out RMS of the weak-form rows (psi-weighted mean torques) [Nm]',
+            'added': report['added'], 'base_friction': report['base_friction'], 'rows': rows}
+
+
+def format_furuta(report: dict) -> str:
+    """Text summary: the verdict, then each row's search."""
+    lines = [f'verdict: {report["verdict"]}']
+    for row, rep in report['rows'].items():
+        lines.append(f'{row} row (weak form, held-out RMS of ψ-weighted torques):')
+        lines += ['  ' + line for line in format_report(rep).splitlines()]
+        for s in rep['structure']:
+            what = f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f})' if 'r2' in s else \
+                f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median'
+            lines.append(f'    residual against {s["against"]}: {what}'
+                         + ('  <- structure' if s['flagged'] else ''))
+    return '\n'.join(lines)
+
+
+def plot_furuta(report: dict, out_dir: str) -> list[str]:
+    """``furuta_residual.png`` (one row of panels per equation) and ``report.json``."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from scipy import signal as sps
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = report['rows']
+    fig, ax = plt.subplots(len(rows), 6, figsize=(22, 4 * len(rows)), squeeze=False)
+    for i, (row, rep) in enumerate(rows.items()):
+        segs = rep['segments']
+        axes = {'t [s]': np.concatenate([s.t for s in segs]) - segs[0].t[0]}
+        for label, key in (('φ [rad]', 'phi'), ('φ̇ [rad/s]', 'vel'), ('θ [rad]', 'theta'),
+                           ('θ̇ [rad/s]', 'theta_dot')):
+            axes[label] = np.concatenate([s.project(s.signals[key]).ravel() for s in segs])
+        stride = float(np.median(np.diff(segs[0].t)))
+        for r, name in ((rep['residual_before'], 'before'), (rep['residual_after'], 'after')):
+            for j, x in enumerate(axes.values()):
+                ax[i, j].plot(x, r * 1e3, '.', ms=2, label=name)
+            f, p = sps.welch(r, fs=1 / stride, nperseg=min(len(r), 256))
+            ax[i, 5].loglog(f[1:], p[1:], label=name)
+        for j, label in enumerate([*axes, 'f [Hz]']):
+            ax[i, j].set_xlabel(label)
+            ax[i, j].set_ylabel(f'{row} residual [mNm]' if j < 5 else 'PSD [Nm²/Hz]')
+            ax[i, j].legend(markerscale=5, fontsize=8)
+        ax[i, 0].set_title(f'{row} row: RMS {1e3 * rep["validation_rms_before"]:.3g} -> '
+                           f'{1e3 * rep["validation_rms_after"]:.3g} mNm', fontsize=10)
+    fig.suptitle(f'held-out residual: {report["verdict"]}', fontsize=10, wrap=True)
+    fig.tight_layout()
+    fig.savefig(out / 'furuta_residual.png', dpi=90)
+    plt.close(fig)
+    (out / 'report.json').write_text(json.dumps(furuta_json(report), indent=1, default=float))
+    return [str(out / 'furuta_residual.png'), str(out / 'report.json')]
+
+
+def extended_model(report: dict, model: dict | None) -> dict:
+    """The effects found, as friction-estimator parameters and arm-simulator effects."""
+    from furuta_friction.params import FrictionParams
+    friction = (model or {}).get('friction') or FrictionParams()
+    estimator: dict = {}
+    arm_effects: dict = {}
+    not_mapped = []
+    for e in report['added']:
+        ph = e['physical']
+        name = e['effect']
+        if name == 'position_friction':
+            a, psi = ph['friction_harmonic'], ph['friction_phase_rad']
+            estimator.update(pos_amplitude=float(abs(a)), pos_harmonic=float(ph['friction_per_rev']),
+                             pos_phase=float((psi + (math.pi if a < 0 else 0.0)) % (2 * math.pi)))
+            arm_effects.update(friction_harmonic=float(a), friction_per_rev=float(ph['friction_per_rev']),
+                               friction_phase_rad=float(psi))
+        elif name == 'position_spring':
+            arm_effects.update(spring_nm_per_rad=ph['spring_nm_per_rad'],
+                               spring_zero_rad=ph['spring_zero_rad'])
+        elif name == 'constant_offset':
+            arm_effects['offset_nm'] = ph['offset_nm']
+        elif name == 'torque_ripple':
+            arm_effects.update(ripple_nm=ph['ripple_nm'], ripple_per_rev=ph['ripple_per_rev'],
+                               ripple_phase_rad=ph['ripple_phase_rad'])
+        elif name == 'motor_gain_error':
+            arm_effects['gain_error'] = ph['gain_error']
+        elif name == 'input_lag':
+            arm_effects['lag_s'] = ph['lag_s']
+        elif name == 'friction_drift':
+            arm_effects['drift_per_s'] = ph['drift_per_s']
+        else:
+            not_mapped.append(name)
+    params = friction.replace(**estimator) if estimator else friction
+    return {'friction_estimator': {'ros__parameters': {'model': 'lugre_freidovich', **params.as_dict()}},
+            'arm_effects': arm_effects, 'not_representable': not_mapped}

@@ -1,0 +1,198 @@
+"""A crash-safe rosbag2 writer: the bag is committed in short segments, each a complete file.
+
+rosbags' writers make a bag readable only at close (the SQLite3 writer commits once, the MCAP
+writer writes its summary and footer last, and metadata.yaml comes after both), so a recorder
+killed mid-run leaves nothing a reader accepts. This writer uses rosbag2's own split-bag layout
+instead: every ``segment_s`` seconds (wall time) it closes the current storage file, moves it next
+to the others and rewrites ``metadata.yaml`` atomically (write, then rename) to list it. After a
+SIGKILL every committed segment is a complete file listed in a valid metadata.yaml, so rosbags'
+AnyReader and ``ros2 bag`` read all but the last ``segment_s`` seconds; the unfinished segment
+stays in its ``*.open`` directory, where :mod:`furuta_bench.bags.bagread` still recovers what it can.
+
+``custom_data['furuta.recording']`` is ``open`` until :meth:`SegmentedBagWriter.close` sets it
+to ``closed``; ``furuta bag info`` reports a bag left ``open`` as incomplete.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import time
+from collections.abc import Callable
+
+import yaml
+from rosbags.rosbag2 import Writer
+
+from furuta_bench.bags.bagio import STORAGES, typestore
+
+SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
+
+
+class SegmentedBagWriter:
+    """Write a rosbag2 bag as a sequence of committed segments.
+
+    Parameters
+    ----------
+    path : path of the bag directory; must not exist.
+    storage : ``'mcap'`` (default) or ``'sqlite3'``.
+    segment_s : wall time after which the current segment is committed [s]; the most a SIGKILL
+        can lose.
+    custom_data : extra ``custom_data`` entries of metadata.yaml.
+    clock : monotonic wall clock [s] (injectable for tests).
+    """
+
+    def __init__(self, path: str | pathlib.Path, *, storage: str = 'mcap', segment_s: float = 0.5,
+                 custom_data: dict[str, str] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if storage not in STORAGES:
+            raise ValueError(f'storage = {storage!r}: must be one of {", ".join(STORAGES)}')
+        if not segment_s > 0:
+            raise ValueError(f'segment_s = {segment_s!r}: must be > 0')
+        self.path = pathlib.Path(path)
+        if self.path.exists():
+            raise FileExistsError(f'{self.path}: exists; the recorder never overwrites a bag')
+        self.path.mkdir(parents=True)
+        self.storage = storage
+        self.segment_s = float(segment_s)
+        self.custom_data = dict(custom_data or {})
+        self._clock = clock
+        self._topics: dict[str, str] = {}
+        self._writer: Writer | None = None
+        self._connections: dict[str, object] = {}
+        self._segment_dir: pathlib.Path | None = None
+        self._segment_count = 0
+        self._segment_opened = 0.0
+        self._segment_messages = 0
+        self._meta: dict = {}
+        self.closed = False
+        self._write_metadata('open')
+
+    # -- public ----------------------------------------------------------------------------------
+
+    def add_topic(self, topic: str, msgtype: str) -> None:
+        """Register a topic; its type must be known to the typestore (the contract's are)."""
+        if topic in self._topics:
+            if self._topics[topic] != msgtype:
+                raise ValueError(f'topic {topic!r}: already recorded as {self._topics[topic]}, '
+                                 f'not {msgtype}')
+            return
+        if msgtype not in typestore().types:
+            raise ValueError(f'topic {topic!r}: type {msgtype!r} is not in the typestore')
+        self._topics[topic] = msgtype
+        if self._writer is not None:
+            self._connect(topic, msgtype)
+
+    def write(self, topic: str, stamp_ns: int, data: bytes | memoryview) -> None:
+        """Write one serialised message (CDR) with its log time [ns]."""
+        if self.closed:
+            raise RuntimeError(f'{self.path}: writer is closed')
+        if self._writer is None:
+            self._open_segment()
+        self._writer.write(self._connections[topic], int(stamp_ns), data)
+        self._segment_messages += 1
+        self.maybe_commit()
+
+    def maybe_commit(self) -> bool:
+        """Commit the current segment if it is older than ``segment_s``; True when committed."""
+        if self._writer is not None and self._clock() - self._segment_opened >= self.segment_s:
+            self.commit()
+            return True
+        return False
+
+    def commit(self) -> None:
+        """Close the current segment and list it in metadata.yaml (no-op without messages)."""
+        if self._writer is None or self._segment_messages == 0:
+            return
+        self._close_segment()
+        self._write_metadata('open')
+
+    def close(self) -> None:
+        """Commit what is pending and mark the bag closed."""
+        if self.closed:
+            return
+        if self._writer is not None and self._segment_messages:
+            self._close_segment()
+        elif self._writer is not None:
+            self._writer.close()
+            shutil.rmtree(self._segment_dir)
+            self._writer = None
+        self.closed = True
+        self._write_metadata('closed')
+
+    def __enter__(self) -> SegmentedBagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- segments --------------------------------------------------------------------------------
+
+    def _connect(self, topic: str, msgtype: str) -> None:
+        self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=typestore())
+
+    def _open_segment(self) -> None:
+        name = f'{self.path.name}_{self._segment_count}'
+        self._segment_dir = self.path / f'{name}.open'
+        self._writer = Writer(self._segment_dir, version=9, storage_plugin=STORAGES[self.storage])
+        for key, value in self.custom_data.items():
+            self._writer.set_custom_data(key, value)
+        self._writer.open()
+        self._connections = {}
+        for topic, msgtype in self._topics.items():
+            self._connect(topic, msgtype)
+        self._segment_opened = self._clock()
+        self._segment_messages = 0
+
+    def _close_segment(self) -> None:
+        self._writer.close()
+        self._writer = None
+        seg_meta = yaml.safe_load((self._segment_dir / 'metadata.yaml').read_text())
+        seg = seg_meta['rosbag2_bagfile_information']
+        src = self._segment_dir / seg['relative_file_paths'][0]
+        dst = self.path / f'{self.path.name}_{self._segment_count}{SUFFIX[self.storage]}'
+        os.replace(src, dst)
+        shutil.rmtree(self._segment_dir)
+        self._segment_count += 1
+        self._merge(seg, dst.name)
+
+    def _merge(self, seg: dict, file_name: str) -> None:
+        meta = self._meta
+        if not meta:
+            meta.update({k: v for k, v in seg.items() if k not in ('files', 'custom_data')})
+            meta['relative_file_paths'], meta['files'] = [], []
+            meta['topics_with_message_count'] = []
+        start = seg['starting_time']['nanoseconds_since_epoch']
+        end = start + seg['duration']['nanoseconds']
+        if meta['files']:
+            t0 = min(meta['starting_time']['nanoseconds_since_epoch'], start)
+            t1 = max(meta['starting_time']['nanoseconds_since_epoch'] + meta['duration']['nanoseconds'],
+                     end)
+            meta['message_count'] += seg['message_count']
+        else:
+            t0, t1 = start, end
+            meta['message_count'] = seg['message_count']
+        meta['starting_time'] = {'nanoseconds_since_epoch': t0}
+        meta['duration'] = {'nanoseconds': t1 - t0}
+        meta['relative_file_paths'].append(file_name)
+        meta['files'].append({'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
+                              'duration': {'nanoseconds': end - start},
+                              'message_count': seg['message_count']})
+        counts = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+        for t in seg['topics_with_message_count']:
+            name = t['topic_metadata']['name']
+            if name in counts:
+                counts[name]['message_count'] += t['message_count']
+            else:
+                meta['topics_with_message_count'].append(dict(t))
+
+    def _write_metadata(self, state: str) -> None:
+        meta = dict(self._meta) if self._meta else {
+            'version': 9, 'storage_identifier': self.storage, 'relative_file_paths': [],
+            'duration': {'nanoseconds': 0}, 'starting_time': {'nanoseconds_since_epoch': 0},
+            'message_count': 0, 'topics_with_message_count': [], 'compression_format': '',
+            'compression_mode': '', 'files': [], 'ros_distro': 'rosbags'}
+        meta['custom_data'] = {**self.custom_data, 'furuta.recording': state}
+        tmp = self.path / 'metadata.yaml.tmp'
+        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': meta}, sort_keys=False))
+        os.replace(tmp, self.path / 'metadata.yaml')

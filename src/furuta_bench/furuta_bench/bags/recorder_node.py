@@ -1,0 +1,113 @@
+"""recorder node (`furuta bag record`): any topics of a running graph into a crash-safe bag.
+
+Subscribes to each topic raw (the CDR bytes as they arrive, no deserialisation) and writes them
+through :class:`furuta_bench.bags.bagwriter.SegmentedBagWriter`, which commits a complete segment every
+``segment_s`` seconds: a SIGKILL loses at most that much. Log times are the node clock at
+reception (wall time, or /clock with use_sim_time), as ``ros2 bag record`` does; the messages'
+own header stamps are inside the payloads and are what the scorer uses. Topics not yet on the
+graph are picked up when they appear; their type comes from the contract or from the graph.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from furuta_bench.bags.arguments import add_record_arguments, parse_node_arguments
+from furuta_bench.bags.bagio import CONTRACT
+from furuta_bench.bags.bagwriter import SegmentedBagWriter
+from furuta_ros_support.ros_plumbing import spin
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of ``pkg/msg/Name``."""
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+LAST_TOPIC = '/furuta/cycle'
+
+
+class RecorderNode(Node):
+    """Raw subscriptions into a segmented bag."""
+
+    def __init__(self, writer: SegmentedBagWriter, topics: list[str], *,
+                 match_timeout_s: float = 5.0) -> None:
+        super().__init__('recorder')
+        self.writer = writer
+        self.wanted = list(topics)
+        self.count = 0
+        self._subs: dict[str, object] = {}
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
+        self._last_allowed_after = steady.now().nanoseconds + int(match_timeout_s * 1e9)
+        # commit on a steady timer too, so a quiet topic does not hold a segment open
+        self.create_timer(0.1, self.writer.maybe_commit, clock=steady)
+        self.create_timer(0.2, self._discover, clock=steady)
+        self._discover()
+        self.get_logger().info(f'recording {len(self.wanted)} topics to {writer.path}')
+
+    def _discover(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        # /furuta/cycle last: the bench starts a window once the recorder hears its markers, so
+        # by then every other subscription has matched its publishers (or the timeout passed)
+        others_matched = all(sub.get_publisher_count() > 0 for topic, sub in self._subs.items()
+                             if topic != LAST_TOPIC) and len(self._subs) > 0
+        timed_out = self._steady.now().nanoseconds > self._last_allowed_after
+        for topic in self.wanted:
+            if topic in self._subs:
+                continue
+            if topic == LAST_TOPIC and len(self.wanted) > 1 and not (others_matched or timed_out):
+                continue
+            types = graph.get(topic) or ([CONTRACT[topic]] if topic in CONTRACT else [])
+            if not types:
+                continue
+            msgtype = types[0]
+            publishers = self.get_publishers_info_by_topic(topic)
+            best_effort = publishers and all(
+                p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in publishers)
+            # reliable and unbounded on our side, so a burst is queued, not dropped; best effort
+            # only if every publisher is, since a reliable reader would not match them
+            qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL, reliability=(
+                ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE))
+            self.writer.add_topic(topic, msgtype)
+            self._subs[topic] = self.create_subscription(
+                message_class(msgtype), topic, self._writer_for(topic), qos, raw=True)
+
+    def _writer_for(self, topic: str):
+        def on_message(data: bytes) -> None:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            self.count += 1
+        return on_message
+
+
+def record(args: argparse.Namespace) -> int:
+    """Record until SIGINT/SIGTERM; the bag is closed on the way out."""
+    topics = args.topics or list(CONTRACT)
+    try:
+        writer = SegmentedBagWriter(args.output, storage=args.storage, segment_s=args.segment,
+                                    custom_data={'furuta.source': 'furuta bag record'})
+    except (FileExistsError, ValueError) as exc:
+        print(f'furuta bag record: {exc}', file=sys.stderr)
+        return 1
+    ros_args = ['--ros-args', '-p', 'use_sim_time:=true'] if args.use_sim_time else []
+    try:
+        spin(lambda: RecorderNode(writer, topics), ['recorder', *ros_args])
+    finally:
+        writer.close()
+        print(f'furuta bag record: {args.output} closed', file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry ``recorder`` (same arguments as ``furuta bag record``)."""
+    return record(parse_node_arguments('recorder', __doc__, add_record_arguments, argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""The ``furuta`` command-line tool: one entry point, one subcommand per job.
+
+Each subcommand lives in its own module with ``add_arguments(parser)`` and ``main(args)``; this
+file only wires them together, so ``furuta SUBCOMMAND --help`` works for every one of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: subcommand -> (module, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    'run': ('furuta_bench.cli.run', 'start an executable of a package, the way `ros2 run` does'),
+    'sim': ('furuta_bench.cli.sim', 'run a scenario on the fast lockstep runner, record a bag'),
+    'sweep': ('furuta_bench.cli.sweep', 'run many scenarios in parallel, one bag and JSON each'),
+    'param': ('furuta_bench.cli.param', 'get, set, list parameters of a running node (as ros2 param)'),
+    'bag': ('furuta_bench.cli.bag', 'record a crash-safe bag, play one back, or inspect one'),
+    'score': ('furuta_bench.cli.score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
+    'identify': ('furuta_bench.cli.identify', 'friction parameters from recorded runs (chapter 4)'),
+    'residual': ('furuta_bench.cli.residual', 'find the effect the model lacks, add it, error before/after'),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog='furuta', description='furuta_ws: friction-compensation experiments on a Furuta '
+        'pendulum (ROS 2 Jazzy). Run `furuta SUBCOMMAND --help` for details.')
+    sub = parser.add_subparsers(dest='command', metavar='SUBCOMMAND', required=True)
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        module = importlib.import_module(module_name)
+        sub_parser = sub.add_parser(name, help=help_text, description=module.__doc__)
+        module.add_arguments(sub_parser)
+        sub_parser.set_defaults(handler=module.main)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the subcommand; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    return int(args.handler(args) or 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

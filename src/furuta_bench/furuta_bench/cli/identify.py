@@ -1,0 +1,145 @@
+r"""Identify friction from recorded runs (chapter 4): `furuta identify DATA... [--json] [--plots DIR]`.
+
+DATA are bags (their ``furuta.experiment`` metadata says what experiment each is), CSV or MAT
+files (give ``--kind`` and a column mapping). Estimates come with their uncertainty (spread over
+repeats, or the fit's standard error), the passivity and dissipativity verdict of eq. 1.5 for
+the assembled LuGre set, and ``--yaml OUT`` writes it as a parameters file for the friction
+estimator node. ``--simulate DIR`` first runs the chapter 4 experiments on the simulated arm and
+records them as bags into DIR (then identifies them).
+
+    furuta identify --simulate out/id --plots out/id/plots --yaml out/id/friction.yaml
+    furuta identify DATA_EMPS.mat --kind idim --columns t=t q=qm input=vir --set force_gain=35.15 \\
+        --validate DATA_EMPS_PULSES.mat
+    furuta identify qube_*.csv --kind dc_motor --columns t=t phi=theta theta=alpha voltage=plant_input \\
+        --set R_m=8.4 k_t=0.042 k_m=0.042
+    furuta identify sysid_pd_swingup_measured.csv --kind gravity_joint \\
+        --columns t=time q=position q_dot=velocity torque=torque --validate energy_shaping_measured.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+from furuta_bench.analysis.dataio import DataError, load_run, load_runs, parse_mapping, parse_values
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``furuta identify``."""
+    from furuta_bench.analysis.identification import KINDS
+    parser.add_argument('data', nargs='*', metavar='DATA', help='bags, .csv or .mat files')
+    parser.add_argument('--kind', choices=KINDS, help='experiment kind of all DATA (bags say it)')
+    parser.add_argument('--columns', nargs='+', metavar='NAME=COL', help='column mapping for CSV/MAT')
+    parser.add_argument('--units', nargs='+', metavar='NAME=UNIT', help='e.g. phi=deg torque=mNm')
+    parser.add_argument('--set', nargs='+', metavar='KEY=VALUE', dest='meta',
+                        help='experiment facts, e.g. K_p=5 or force_gain=35.15')
+    parser.add_argument('--validate', nargs='+', metavar='DATA', help='validation runs (idim)')
+    parser.add_argument('--J-arm', type=float, default=0.0014, help='arm inertia [kg m²] (0.0014)')
+    parser.add_argument('--quantization', type=float, default=1e-4, help='encoder step [rad] (1e-4)')
+    parser.add_argument('--simulate', metavar='DIR', help='record the chapter 4 experiments on the '
+                        'simulated arm into DIR first, and identify them')
+    parser.add_argument('--json', action='store_true', help='print the full result as JSON')
+    parser.add_argument('--plots', metavar='DIR', help='write φ̇-vs-M and steady-state-map plots')
+    parser.add_argument('--yaml', metavar='OUT', help='write a friction_estimator parameters YAML')
+
+
+def _format(result: dict) -> str:
+    lines = []
+    for name, e in result['estimates'].items():
+        std = '' if e['std'] is None else f' ± {e["std"]:.3g}'
+        lines.append(f'  {name:<26} {e["value"]:.5g}{std}  (n = {e["n"]}; {e["method"]})')
+    if 'verdict' in result:
+        v = result['verdict']
+        lines.append(f'  passivity (1.5): {"holds" if v["passive_1_5"] else "violated"} on '
+                     f'{100 * v["passive_fraction"]:.0f} % of the velocity grid; dissipative: '
+                     f'{"yes" if v["dissipative"] else "no"}')
+    for run in result.get('idim', {}).get('runs', []):
+        fit = ', '.join(f'{k} = {p["value"]:.4g} ± {p["std"]:.2g}' for k, p in run['fit'].items())
+        lines.append(f'  IDIM-LS {pathlib.Path(run["source"]).name}: {fit}')
+        for v in [run] + run['validation']:
+            lines.append(f'    {"estimation" if v is run else "validation"} '
+                         f'{pathlib.Path(v["source"]).name}: relative error '
+                         f'{100 * v["relative_error"]:.2f} % '
+                         f'({100 * v["relative_error_filtered"]:.2f} % against the filtered force)')
+    dc = result.get('dc_motor')
+    if dc:
+        for r in dc['runs']:
+            lines.append(f'  {pathlib.Path(r["source"]).name}: F_c = {r["F_c_nm"]:.3e} ± '
+                         f'{r["F_c_std_nm"]:.1e} Nm, back-EMF+viscous '
+                         f'{r["back_emf_plus_viscous_v_s_per_rad"]:.4f} V s/rad, '
+                         f'fit error {100 * r["relative_error"]:.1f} % '
+                         f'({100 * r["relative_error_without_coulomb"]:.1f} % without F_c)')
+        f = dc['F_c']
+        lines.append(f'  F_c over {f["n"]} runs: {f["value"]:.3e} ± {f["std"] or math.nan:.1e} Nm')
+    gj = result.get('gravity_joint')
+    if gj:
+        lines.append(f'  gravity-loaded joint: {gj["model"]}')
+        for run in gj['runs']:
+            values = ', '.join(f'{k} = {v["value"]:.4g} ± {v["std"]:.1g}' for k, v in run['fit'].items())
+            lines.append(f'  {pathlib.Path(run["source"]).name}: {values}; fit error '
+                         f'{100 * run["relative_error"]:.1f} %')
+            for v in run['validation']:
+                lines.append(f'    validation {pathlib.Path(v["source"]).name}: relative error '
+                             f'{100 * v["relative_error"]:.1f} %')
+    return '\n'.join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Load (or simulate), identify, print, write."""
+    from furuta_bench.analysis.identification import (
+        ArmSetup,
+        chapter4_experiments,
+        estimator_parameters,
+        identify_runs,
+        plot_identification,
+        write_arm_bag,
+    )
+    paths = list(args.data)
+    try:
+        if args.simulate:
+            out = pathlib.Path(args.simulate)
+            out.mkdir(parents=True, exist_ok=True)
+            experiments = chapter4_experiments(ArmSetup(quantization=args.quantization,
+                                                        J_arm=args.J_arm))
+            for i, (meta, tape) in enumerate(experiments):
+                path = out / f'{i:03d}_{meta["kind"]}'
+                if not path.exists():
+                    write_arm_bag(meta, tape, path, decimate=10)
+                paths.append(str(path))
+            print(f'furuta identify: {len(experiments)} simulated experiments recorded in {out}',
+                  file=sys.stderr)
+        if not paths:
+            print('furuta identify: no DATA (give files, or --simulate DIR)', file=sys.stderr)
+            return 2
+        columns, units, meta = parse_mapping(args.columns, '--columns'), \
+            parse_mapping(args.units, '--units'), parse_values(args.meta, '--set')
+        if args.kind:
+            meta['kind'] = args.kind
+        runs = [r for p in paths for r in load_runs(p, columns=columns, units=units, meta=meta)]
+        validation = [load_run(p, columns=columns, units=units, meta=meta) for p in args.validate or []]
+        result = identify_runs(runs, J_arm=args.J_arm, quantization=args.quantization,
+                               validation=validation)
+    except (DataError, ValueError) as exc:
+        print(f'furuta identify: {exc}', file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result, indent=1, default=float))
+    else:
+        print(f'identified from {len(runs)} runs:')
+        print(_format(result))
+    if args.plots:
+        for path in plot_identification(runs, result, args.plots):
+            print(f'furuta identify: plot {path}', file=sys.stderr)
+    if args.yaml:
+        try:
+            pathlib.Path(args.yaml).write_text(estimator_parameters(result))
+        except DataError as exc:
+            print(f'furuta identify: --yaml: {exc}', file=sys.stderr)
+            return 1
+        print(f'furuta identify: parameters for the friction estimator in {args.yaml}', file=sys.stderr)
+    return 0
+
+

@@ -1,0 +1,343 @@
+"""In-process lockstep runner: the whole loop at the control rate (10 kHz by default).
+
+Per control period T, in this order (the node graph's order too):
+
+1. sensor model: true state -> measured state (noise, quantisation, velocity source: exact,
+   analog filter, or the device's first difference of the angles and low-pass; the structural
+   mode on θ);
+2. observer: the high-gain estimate at t_k;
+3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
+4. friction estimator: F_F at t_k, state advanced;
+5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), clamp to ±u_max/k_u: the
+   arm_torque command;
+6. observer update with this sample's angles and the controller torque without compensation;
+7. actuator (delay, lag, gain error) -> applied torque, held over the period (ZOH);
+8. plant integrated to t_{k+1} (kernels.plant_advance: integrating-factor RK4).
+
+Two backends step the same kernels: ``'compiled'`` runs the loop itself under numba; ``'python'``
+steps the core objects the nodes use (FurutaPlant, HighGainObserver, the estimator classes,
+LQDesign, FirstOrderLowPass, SwingUpController). They are tested equal; ``'auto'`` picks
+``'compiled'`` unless the scenario swings up (the swing-up law runs in Python only).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import numpy as np
+
+from furuta_bench.sim.scenario import Scenario
+from furuta_controller.filters import FirstOrderLowPass
+from furuta_controller.kernels import high_gain_observer_advance
+from furuta_controller.lq import design_lq
+from furuta_controller.metrics import error_matrix
+from furuta_controller.observer import HighGainObserver, high_gain_matrix
+from furuta_controller.swingup import SwingUpController
+from furuta_friction import kernels as fk
+from furuta_friction._jit import njit
+from furuta_friction.estimators import make_estimator, model_code
+from furuta_plant_sim import kernels as pk
+from furuta_plant_sim.plant import FurutaPlant
+
+#: fewest plant sub-steps per period; more are taken while slipping (kernels.substeps_for)
+MIN_SUBSTEPS = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Tape:
+    """Time histories of one run, one row per control period t_k = k T.
+
+    Attributes
+    ----------
+    t : (n,) [s]
+    true_state, measured_state, estimated_state, reference : (n, 4)
+        (φ, φ̇, θ, θ̇) [rad, rad/s]: plant, sensors, high-gain observer, reference.
+    control_torque : (n,)
+        Controller torque without compensation [Nm].
+    friction_estimate, friction_z, velocity_used : (n,)
+        Estimator output F_F [Nm], its state [Nm] and the velocity it used [rad/s].
+    arm_torque : (n,)
+        Command: controller + F_F, filtered and clamped [Nm] (/furuta/arm_torque).
+    applied_torque : (n,)
+        Torque the motor applied over [t_k, t_k+1) [Nm] (/furuta/applied_torque).
+    plant_friction : (n,)
+        The plant's arm friction at t_k [Nm].
+    substeps : (n,)
+        Integration sub-steps taken in the period.
+    scenario : Scenario
+        What was run.
+    """
+
+    t: np.ndarray
+    true_state: np.ndarray
+    measured_state: np.ndarray
+    estimated_state: np.ndarray
+    reference: np.ndarray
+    control_torque: np.ndarray
+    friction_estimate: np.ndarray
+    friction_z: np.ndarray
+    velocity_used: np.ndarray
+    arm_torque: np.ndarray
+    applied_torque: np.ndarray
+    plant_friction: np.ndarray
+    substeps: np.ndarray
+    scenario: Scenario
+
+    def error_matrix(self) -> np.ndarray:
+        """Q of eq. 3.20 over the cycle window, on the measured state (as the thesis scores)."""
+        w = self.window()
+        return error_matrix(self.measured_state[w], self.reference[w])
+
+    def window(self) -> slice:
+        """Samples of the cycle's evaluation window [start, start + duration)."""
+        cycle = self.scenario.cycle
+        i0 = int(round(cycle.start / self.scenario.sample_time))
+        i1 = int(round((cycle.start + cycle.duration) / self.scenario.sample_time))
+        return slice(i0, min(i1, len(self.t)))
+
+
+def reference_table(scenario: Scenario) -> np.ndarray:
+    """Reference state (n, 4) at every sample: zero before the cycle starts."""
+    n = scenario.n_samples
+    t = np.arange(n) * scenario.sample_time
+    ref = np.zeros((n, 4))
+    active = t >= scenario.cycle.start - 0.5 * scenario.sample_time
+    phi, phi_dot = scenario.cycle.reference.evaluate(t[active] - scenario.cycle.start)
+    ref[active, 0] = phi
+    ref[active, 1] = phi_dot
+    return ref
+
+
+def noise_table(scenario: Scenario) -> np.ndarray:
+    """Measurement noise (n, 4), reproducible from the scenario's seed."""
+    rng = np.random.default_rng(scenario.seed)
+    return rng.standard_normal((scenario.n_samples, 4)) * np.asarray(scenario.sensor.noise_std)
+
+
+def dither_table(scenario: Scenario) -> np.ndarray:
+    """PRBS dither added to the command (n,) [Nm]: ±amplitude held for each clock period.
+
+    Each level is drawn independently (a random binary sequence: flat spectrum up to about
+    1/(2 period)), reproducible from the scenario's seed and independent of the sensor noise.
+    """
+    c = scenario.controller
+    n = scenario.n_samples
+    if c.dither_amplitude == 0.0:
+        return np.zeros(n)
+    hold = max(int(round(c.dither_period / scenario.sample_time)), 1)
+    rng = np.random.default_rng([scenario.seed, 0x5052_4253])  # 'PRBS': its own stream
+    levels = np.where(rng.random(n // hold + 1) < 0.5, -1.0, 1.0) * c.dither_amplitude
+    return np.repeat(levels, hold)[:n]
+
+
+def _lag_cutoff_hz(s: Scenario) -> float:
+    """Corner frequency of the actuator lag, 1/(2π τ) [Hz]; 0 (no lag) when τ = 0."""
+    lag = s.effects.actuator_lag
+    return 1.0 / (2.0 * math.pi * lag) if lag > 0 else 0.0
+
+
+def _loop_design(s: Scenario) -> tuple:
+    """LQ design, observer gain and initial estimate: the same for both backends."""
+    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
+                   R=s.controller.R, sample_time=s.sample_time)
+    obs = s.observer
+    H = high_gain_matrix(obs.roots_arm, obs.roots_pendulum, obs.eps_arm, obs.eps_pendulum)
+    x_hat0 = np.asarray(s.initial_state) + np.asarray(obs.initial_error)
+    return lq, H, x_hat0
+
+
+@njit
+def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.ndarray,
+                  ev: np.ndarray, min_substeps: int, quantization: float, noise: np.ndarray,
+                  analog: bool, analog_alpha: float, H: np.ndarray, x_hat: np.ndarray,
+                  K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
+                  est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
+                  lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
+                  difference: bool, out: np.ndarray, out_state: np.ndarray) -> None:
+    """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4)."""
+    work = np.zeros((6, y.shape[0]))
+    est_state = np.zeros(fk.N_STATE)
+    delay_line = np.zeros(delay + 1)
+    filt_phi_dot = y[pk.PHI_DOT]
+    filt_theta_dot = y[pk.THETA_DOT] + y[pk.Q_DOT]
+    u_filtered = 0.0
+    lagged = 0.0
+    x_meas = np.zeros(4)
+    x_ctrl = np.zeros(4)
+    prev_phi = pk.quantize(y[pk.PHI] + noise[0, 0], quantization)
+    prev_theta = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[0, 2], quantization)
+    for k in range(n):
+        t = k * T
+        # 1. sensors
+        x_meas[0] = pk.quantize(y[pk.PHI] + noise[k, 0], quantization)
+        x_meas[2] = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], quantization)
+        if difference:  # device velocities: first difference of the angles, then the low-pass
+            raw_phi_dot = (x_meas[0] - prev_phi) / T
+            raw_theta_dot = (x_meas[2] - prev_theta) / T
+            prev_phi = x_meas[0]
+            prev_theta = x_meas[2]
+        else:
+            raw_phi_dot = y[pk.PHI_DOT]
+            raw_theta_dot = y[pk.THETA_DOT] + y[pk.Q_DOT]
+        filt_phi_dot = analog_alpha * filt_phi_dot + (1.0 - analog_alpha) * raw_phi_dot
+        filt_theta_dot = analog_alpha * filt_theta_dot + (1.0 - analog_alpha) * raw_theta_dot
+        if difference:
+            x_meas[1] = filt_phi_dot
+            x_meas[3] = filt_theta_dot
+        elif analog:
+            x_meas[1] = filt_phi_dot + noise[k, 1]
+            x_meas[3] = filt_theta_dot + noise[k, 3]
+        else:
+            x_meas[1] = y[pk.PHI_DOT] + noise[k, 1]
+            x_meas[3] = y[pk.THETA_DOT] + y[pk.Q_DOT] + noise[k, 3]
+        # 2.-3. observer estimate and controller state, LQ
+        u_ctrl = 0.0
+        for i in range(4):
+            x_ctrl[i] = x_hat[i] if observed[i] else x_meas[i]
+            u_ctrl -= K[i] * (x_ctrl[i] - xref[k, i])
+        # 4. friction estimate
+        v_est = x_meas[1] if est_uses_measured else x_ctrl[1]
+        friction = fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
+                                     x_ctrl[1] - xref[k, 1], fv_est, T) \
+            * fk.position_scale(x_ctrl[0], fv_est)
+        # 5. command
+        u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
+                                                                         + dither[k])
+        command = max(-torque_limit, min(torque_limit, u_filtered))
+        # record before the states move on
+        for i in range(4):
+            out_state[k, 0, i] = y[i]
+            out_state[k, 1, i] = x_meas[i]
+            out_state[k, 2, i] = x_hat[i]
+            out_state[k, 3, i] = xref[k, i]
+        # 6. observer update
+        high_gain_observer_advance(x_hat, x_meas[0], x_meas[2], u_ctrl, H, dv, T)
+        # 7. actuator
+        for i in range(delay, 0, -1):
+            delay_line[i] = delay_line[i - 1]
+        delay_line[0] = command
+        lagged = lag_alpha * lagged + (1.0 - lag_alpha) * delay_line[delay]
+        applied = gain * lagged
+        out[k, 0] = u_ctrl
+        out[k, 1] = friction
+        out[k, 2] = est_state[fk.Z_NM]
+        out[k, 3] = v_est
+        out[k, 4] = command
+        out[k, 5] = applied
+        # 8. plant (returns the sub-steps and the friction at t_k)
+        out[k, 7], out[k, 6] = pk.plant_advance(y, t, T, min_substeps, applied, dv, fv_plant, ev,
+                                                work)
+
+
+def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray) -> Tape:
+    n = scenario.n_samples
+    return Tape(t=np.arange(n) * scenario.sample_time, true_state=states[:, 0],
+                measured_state=states[:, 1], estimated_state=states[:, 2], reference=states[:, 3],
+                control_torque=out[:, 0], friction_estimate=out[:, 1], friction_z=out[:, 2],
+                velocity_used=out[:, 3], arm_torque=out[:, 4], applied_torque=out[:, 5],
+                plant_friction=out[:, 6], substeps=out[:, 7].astype(int), scenario=scenario)
+
+
+def _simulate_compiled(s: Scenario) -> Tape:
+    n, T = s.n_samples, s.sample_time
+    y = np.zeros(pk.N_PLANT_STATE)
+    y[:4] = s.initial_state
+    lq, H, x_hat = _loop_design(s)
+    pole = FirstOrderLowPass.pole
+    out = np.zeros((n, 8))
+    states = np.zeros((n, 4, 4))
+    _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
+                  s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
+                  s.sensor.velocity == 'analog_filter', pole(s.sensor.analog_filter_hz, T), H,
+                  x_hat, lq.K, np.array(s.controller.observed_mask, dtype=np.bool_),
+                  pole(s.controller.filter_hz, T), s.plant.torque_limit,
+                  model_code(s.estimator.model), np.array(s.estimator.params.vector),
+                  s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
+                  pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
+                  reference_table(s), dither_table(s), s.sensor.velocity == 'difference', out,
+                  states)
+    return _tape(s, out, states)
+
+
+def _simulate_python(s: Scenario) -> Tape:
+    """The same loop over the core objects (the reference the compiled loop is tested against)."""
+    n, T = s.n_samples, s.sample_time
+    plant = FurutaPlant(s.plant, s.plant_friction, s.effects, x0=s.initial_state,
+                        min_substeps=MIN_SUBSTEPS)
+    lq, H, x_hat0 = _loop_design(s)
+    controller = SwingUpController(s.plant, lq) if s.controller.swing_up else lq
+    observer = HighGainObserver(s.plant, T, H, x0=x_hat0)
+    estimator = make_estimator(s.estimator.model, s.estimator.params, T)
+    analog = s.sensor.velocity == 'analog_filter'
+    arm_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T, initial=plant.y[pk.PHI_DOT])
+    pend_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T,
+                                    initial=plant.y[pk.THETA_DOT] + plant.y[pk.Q_DOT])
+    command_filter = FirstOrderLowPass(s.controller.filter_hz, T) if s.controller.filter_hz > 0 \
+        else None
+    lag = FirstOrderLowPass(_lag_cutoff_hz(s), T) if s.effects.actuator_lag > 0 else None
+    delay_line = collections.deque([0.0] * (s.effects.actuator_delay + 1),
+                                   maxlen=s.effects.actuator_delay + 1)
+    noise, xref = noise_table(s), reference_table(s)
+    q = s.sensor.quantization
+    observed = np.array(s.controller.observed_mask)
+    out = np.zeros((n, 8))
+    states = np.zeros((n, 4, 4))
+    dither = dither_table(s)
+    difference = s.sensor.velocity == 'difference'
+    y = plant.y
+    prev = (pk.quantize(y[pk.PHI] + noise[0, 0], q), pk.quantize(y[pk.THETA] + y[pk.Q] + noise[0, 2], q))
+    for k in range(n):
+        y = plant.y
+        angles = (pk.quantize(y[pk.PHI] + noise[k, 0], q),
+                  pk.quantize(y[pk.THETA] + y[pk.Q] + noise[k, 2], q))
+        if difference:  # device velocities: first difference of the angles, then the low-pass
+            v_arm = arm_filter.step((angles[0] - prev[0]) / T)
+            v_pend = pend_filter.step((angles[1] - prev[1]) / T)
+            prev = angles
+            x_meas = np.array([angles[0], v_arm, angles[1], v_pend])
+        else:
+            v_arm = arm_filter.step(y[pk.PHI_DOT])
+            v_pend = pend_filter.step(y[pk.THETA_DOT] + y[pk.Q_DOT])
+            x_meas = np.array([
+                angles[0], (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
+                angles[1], (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
+        x_hat = observer.estimate
+        x_ctrl = np.where(observed, x_hat, x_meas)
+        u_ctrl = controller.torque(x_ctrl, xref[k])
+        v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
+        friction = estimator.step(v_est, control=u_ctrl, position_error=x_ctrl[0] - xref[k, 0],
+                                  velocity_error=x_ctrl[1] - xref[k, 1], position=x_ctrl[0])
+        u = u_ctrl + friction + dither[k]
+        u = command_filter.step(u) if command_filter else u
+        command = max(-s.plant.torque_limit, min(s.plant.torque_limit, u))
+        states[k] = (plant.state, x_meas, x_hat, xref[k])
+        observer.update(x_meas[0], x_meas[2], u_ctrl)
+        delay_line.appendleft(command)
+        lagged = lag.step(delay_line[-1]) if lag else delay_line[-1]
+        applied = (1.0 + s.effects.motor_gain_error) * lagged
+        out[k, :7] = (u_ctrl, friction, estimator.z, v_est, command, applied, plant.arm_friction())
+        out[k, 7] = plant.advance(applied, T)
+    return _tape(s, out, states)
+
+
+def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
+    """Run ``scenario`` in lockstep and return its tape.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run (furuta_bench.sim.scenario; ``Scenario()`` is the thesis's chapter-5 setup).
+    backend : {'auto', 'compiled', 'python'}
+        See the module docstring.
+    """
+    if backend == 'auto':
+        backend = 'python' if scenario.controller.swing_up else 'compiled'
+    if backend == 'compiled':
+        if scenario.controller.swing_up:
+            raise ValueError("backend = 'compiled': the swing-up runs on the 'python' backend only")
+        return _simulate_compiled(scenario)
+    if backend == 'python':
+        return _simulate_python(scenario)
+    raise ValueError(f"backend = {backend!r}: must be 'auto', 'compiled' or 'python'")

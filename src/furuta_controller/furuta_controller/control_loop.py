@@ -1,0 +1,117 @@
+"""The controller's per-sample logic on the graph, without rclpy: match, compute, guard.
+
+On the node graph the state, the observer's estimate and the friction estimate of one sample
+arrive as separate messages, in any order. :class:`StampedControlLoop` keeps them by stamp and,
+once everything the law needs for a stamp is in, computes the torque of section 3.1.3,
+
+    M = controller(x − x_ref) + F_F,
+
+low-pass filtered (``filter_hz``, 0 = off) and clamped to ±u_max/k_u; a non-finite input or
+output latches a fault (:class:`~furuta_controller.safety.FaultLatch`) and the torque is zero
+until it is cleared. The node only converts messages and publishes what this returns.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from furuta_plant_sim.model import FurutaParams
+
+from .filters import FirstOrderLowPass
+from .lq import LQDesign, design_lq
+from .safety import FaultLatch, all_finite, safe_torque
+from .swingup import SwingUpController
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSettings:
+    """Parameter snapshot: the designed law and the limits."""
+
+    lq: LQDesign
+    plant: FurutaParams
+    observed: tuple[bool, bool, bool, bool]
+    use_friction: bool
+    wait_for_friction: bool
+    filter_hz: float
+    swing_up: bool
+    stale_periods: int
+    sample_time: float
+
+
+def build_settings(v: dict) -> ControllerSettings:
+    """Design the LQ law for the parameter values ``v`` (python-control); refusals name the parameter."""
+    if len(v['Q_diag']) != 4 or len(v['observed']) != 4:
+        raise ValueError(f"Q_diag = {list(v['Q_diag'])!r} / observed = {list(v['observed'])!r}: "
+                         'need 4 entries each')
+    plant = FurutaParams(k_u=float(v['k_u']), u_max=float(v['u_max']))
+    lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
+                   sample_time=float(v['sample_time']))
+    return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
+                              v['use_friction'], v['friction_sync'] == 'same_stamp',
+                              float(v['filter_hz']), v['swing_up'],
+                              int(v['stale_periods']), float(v['sample_time']))
+
+
+class StampedControlLoop:
+    """The law of the current settings, fed by the messages of each sample as they come.
+
+    ``settings`` is read once per computed sample: a new snapshot (a parameter change) rebuilds
+    the law and the filter at the next sample, never inside one.
+    """
+
+    def __init__(self) -> None:
+        self.latch = FaultLatch()
+        self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
+        self._friction: dict[int, float] = {}
+        self._latest_friction = 0.0
+        self.reference = np.zeros(4)
+        self._active: ControllerSettings | None = None
+        self._law = None
+        self._filter: FirstOrderLowPass | None = None
+
+    def on_state(self, s: ControllerSettings, ns: int, x: tuple, key: str) -> float | None:
+        """A measured or estimated state (``key``) stamped ``ns``; the torque if the sample is complete."""
+        self._states[key][ns] = x
+        return self._try_compute(s, ns)
+
+    def on_friction(self, s: ControllerSettings, ns: int, torque_nm: float) -> float | None:
+        """The friction estimate of the state stamped ``ns``; the torque if the sample is complete."""
+        self._latest_friction = torque_nm
+        if not s.wait_for_friction:
+            return None
+        self._friction[ns] = torque_nm
+        return self._try_compute(s, ns)
+
+    def _try_compute(self, s: ControllerSettings, ns: int) -> float | None:
+        if s is not self._active:
+            self._active = s
+            self._law = SwingUpController(s.plant, s.lq) if s.swing_up else s.lq
+            self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
+        if ns not in self._states['measured'] or (any(s.observed) and ns not in
+                                                   self._states['estimated']):
+            return None
+        if s.use_friction and s.wait_for_friction and ns not in self._friction:
+            return None
+        measured = self._states['measured'].pop(ns)
+        estimated = self._states['estimated'].pop(ns, measured)
+        if not s.use_friction:
+            friction = 0.0
+        elif s.wait_for_friction:
+            friction = self._friction.pop(ns)
+        else:
+            friction = self._latest_friction
+        for buffer in (*self._states.values(), self._friction):  # drop what can no longer match
+            for old in [k for k in buffer if k < ns]:
+                del buffer[old]
+        x = np.where(s.observed, estimated, measured)
+        if not all_finite([*x, friction, *self.reference]):
+            self.latch.trip('non-finite input (state, friction estimate or reference)')
+        torque = self._law.torque(x, self.reference) + friction
+        if self._filter:
+            torque = self._filter.step(torque)
+        torque, finite = safe_torque(torque, s.plant.torque_limit)
+        if not finite:
+            self.latch.trip('non-finite torque')
+        return 0.0 if self.latch.active else torque

@@ -1,0 +1,57 @@
+"""The controller's per-sample core: stamps matched in any order, the fault latch, friction sync."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from furuta_controller.control_loop import StampedControlLoop, build_settings
+
+VALUES = {'kind': 'discrete', 'sample_time': 1e-3, 'Q_diag': [100.0, 1.0, 1 / 0.09, 0.25],
+          'R': 5000.0, 'observed': [False, False, False, False], 'use_friction': True,
+          'friction_sync': 'same_stamp', 'filter_hz': 0.0, 'swing_up': False,
+          'stale_periods': 200, 'k_u': 10.96, 'u_max': 10.0}
+X = (0.01, 0.0, 0.02, 0.0)
+
+
+def lq_torque(settings, x) -> float:
+    """What the law alone asks for x (no friction, no reference)."""
+    return float(settings.lq.torque(np.array(x), np.zeros(4)))
+
+
+@pytest.mark.parametrize('friction_first', [True, False])
+def test_a_sample_is_computed_once_its_state_and_friction_are_in(friction_first: bool) -> None:
+    """Same-stamp sync: nothing until both messages of stamp 5 arrived, in either order."""
+    s = build_settings(VALUES)
+    loop = StampedControlLoop()
+    first = loop.on_friction(s, 5, 0.003) if friction_first else loop.on_state(s, 5, X, 'measured')
+    assert first is None
+    torque = loop.on_state(s, 5, X, 'measured') if friction_first else loop.on_friction(s, 5, 0.003)
+    np.testing.assert_allclose(torque, lq_torque(s, X) + 0.003, rtol=1e-12)
+
+
+def test_latest_friction_sync_does_not_wait() -> None:
+    """friction_sync: latest computes on the state with the newest estimate seen."""
+    s = build_settings({**VALUES, 'friction_sync': 'latest'})
+    loop = StampedControlLoop()
+    assert loop.on_friction(s, 1, 0.002) is None
+    np.testing.assert_allclose(loop.on_state(s, 2, X, 'measured'), lq_torque(s, X) + 0.002)
+
+
+def test_a_non_finite_state_latches_zero_until_cleared() -> None:
+    """NaN in → zero out, and zero stays until the latch is cleared."""
+    s = build_settings({**VALUES, 'use_friction': False})
+    loop = StampedControlLoop()
+    assert loop.on_state(s, 1, (math.nan, 0.0, 0.0, 0.0), 'measured') == 0.0
+    assert loop.latch.active
+    assert loop.on_state(s, 2, X, 'measured') == 0.0
+    loop.latch.clear()
+    np.testing.assert_allclose(loop.on_state(s, 3, X, 'measured'), lq_torque(s, X))
+
+
+def test_a_bad_q_diag_is_refused_naming_it() -> None:
+    """Three weights for four states: the error names Q_diag and its value."""
+    with pytest.raises(ValueError, match=r'Q_diag = \[1.0, 2.0, 3.0\]'):
+        build_settings({**VALUES, 'Q_diag': [1.0, 2.0, 3.0]})

@@ -1,0 +1,134 @@
+"""The simulated plant as the node graph steps it, without rclpy: one period per command.
+
+:class:`GraphPlant` holds the plant (the Furuta pendulum, or the arm alone with the pendulum
+detached), the command it was last given and the period's accounting:
+
+* a command is held over the period, clamped to ±u_max/k_u; one older than
+  ``watchdog_periods`` periods, or not finite, is replaced by zero;
+* the state it reports is quantised as the fast runner's (``quantization`` [rad]);
+* per stamp it measures the state→command latency, the tick interval and the missed periods.
+
+The plant_sim node turns these into messages and timers.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import time
+
+from furuta_friction.config import read_yaml_section
+from furuta_friction.params import FrictionParams
+
+from . import kernels
+from .arm import ArmEffects, ArmPlant
+from .arm import load_kernels as load_arm_kernels
+from .model import FurutaParams
+from .plant import FurutaPlant, PlantEffects
+from .plant import load_kernels as load_plant_kernels
+from .timing import LatencyHistogram
+
+
+def build_settings(v: dict) -> dict:
+    """Validate the parameter values ``v`` and load the plant's YAML (the snapshot)."""
+    path = v['params_file']
+    sections = {k: read_yaml_section(pathlib.Path(path), k) if path else {}
+                for k in ('plant', 'plant_friction', 'effects', 'arm_effects')}
+    if len(v['initial_state']) != 4:
+        raise ValueError(f"initial_state = {list(v['initial_state'])!r}: needs 4 entries")
+    return {**v, 'plant': FurutaParams.from_mapping(sections['plant']),
+            'friction': FrictionParams.from_mapping(sections['plant_friction']),
+            'effects': PlantEffects.from_mapping(sections['effects']),
+            'arm_effects': ArmEffects(**sections['arm_effects'])}
+
+
+class GraphPlant:
+    """The plant of snapshot ``s`` (see :func:`build_settings`), advanced one period a command."""
+
+    def __init__(self, s: dict) -> None:
+        self.period = 1.0 / s['rate_hz']
+        # each loads its numba kernel here (0.3 s on the first call in a process), not on the
+        # first period of the loop
+        if s['pendulum'] == 'detached':
+            load_arm_kernels()
+            self.plant = ArmPlant(s['friction'], J_arm=s['plant'].J, effects=s['arm_effects'],
+                                  x0=tuple(s['initial_state'][:2]))
+        else:
+            load_plant_kernels()
+            self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
+                                     x0=tuple(s['initial_state']))
+        self.limit = s['plant'].torque_limit
+        self.lockstep = s['clock_mode'] == 'lockstep'
+        self.command = (0.0, -1)      # (torque, stamp of the state it answers)
+        self.command_age = 0
+        self.state_ns = 0
+        self._sent: dict[int, float] = {}
+        self.latencies = LatencyHistogram()
+        self.tick_intervals = LatencyHistogram()
+        self._last_tick: float | None = None
+        self.periods = self.missed = 0
+        self._started = time.monotonic()
+
+    @property
+    def loop_closed(self) -> bool:
+        """True once a first command has arrived."""
+        return self.command[1] >= 0
+
+    def measured_state(self, quantization_rad: float) -> list[float]:
+        """(φ, φ̇, θ, θ̇) with both angles quantised as the fast runner's; marks the send time."""
+        x = self.plant.state
+        x[0], x[2] = kernels.quantize(x[0], quantization_rad), kernels.quantize(x[2], quantization_rad)
+        self._sent[self.state_ns] = time.perf_counter()
+        return x
+
+    def on_command(self, ns: int, torque_nm: float) -> bool:
+        """Take a command answering stamp ``ns``; True if it answers the current state."""
+        sent = self._sent.pop(ns, None)
+        if sent is not None:
+            self.latencies.record(time.perf_counter() - sent)
+        self.command = (torque_nm, ns)
+        self.command_age = 0
+        return ns == self.state_ns
+
+    def tick(self) -> None:
+        """A real-time tick: the tick interval, and whether the command came in time."""
+        now = time.perf_counter()
+        if self._last_tick is not None:
+            self.tick_intervals.record(now - self._last_tick)
+        self._last_tick = now
+        if self.loop_closed:
+            self.periods += 1
+            if self.command[1] != self.state_ns:
+                self.missed += 1
+
+    def applied_torque(self, watchdog_periods: int) -> float:
+        """The torque of this period [Nm]: the held command, zeroed when stale or not finite."""
+        torque, _ = self.command
+        self.command_age += 1
+        if self.command_age > watchdog_periods or not math.isfinite(torque):
+            torque = 0.0  # commands stopped (or are garbage): the plant sees no torque
+        return max(-self.limit, min(self.limit, torque))
+
+    def stamp_ns(self, clock_ns: int) -> int:
+        """The stamp of the state now: simulated time in lockstep, else the node clock ``clock_ns``."""
+        return round(self.plant.t * 1e9) if self.lockstep else clock_ns
+
+    def advance(self, torque_nm: float, clock_ns: int) -> None:
+        """One period under ``torque_nm``; the new state is stamped per :meth:`stamp_ns`."""
+        self.plant.advance(torque_nm, self.period)
+        if self.lockstep:
+            self.periods += 1
+        if len(self._sent) > 64:  # unanswered stamps: keep the table small
+            self._sent = {k: v for k, v in self._sent.items() if k >= self.state_ns}
+        self.state_ns = self.stamp_ns(clock_ns)
+
+    def statistics(self) -> dict[str, float]:
+        """Missed-period share, latency percentiles [ms], steps per second."""
+        elapsed = time.monotonic() - self._started
+        return {'periods': self.periods, 'missed': self.missed,
+                'missed_percent': 100.0 * self.missed / max(1, self.periods),
+                'latency_p50_ms': 1e3 * self.latencies.percentile(50),
+                'latency_p99_ms': 1e3 * self.latencies.percentile(99),
+                'tick_interval_p1_ms': 1e3 * self.tick_intervals.percentile(1),
+                'tick_interval_p99_ms': 1e3 * self.tick_intervals.percentile(99),
+                'steps_per_second': self.periods / elapsed if elapsed > 0 else 0.0}

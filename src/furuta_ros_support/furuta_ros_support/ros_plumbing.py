@@ -1,0 +1,319 @@
+"""Node plumbing shared by the furuta_ws nodes (rclpy side; the cores never import this).
+
+* :class:`ParamSpec` and :class:`ParameterSnapshot`: every parameter declared once with a
+  description and a range (ParameterDescriptor); the on-set callback ignores names it does not
+  own, validates the whole candidate set with the core's own constructor and, only if that
+  succeeds, swaps one immutable snapshot that the loop reads once per tick
+  (generate_parameter_library's pattern). A refusal names the parameter and keeps the old value.
+* message conversions and publishers for the topic contract and /furuta/status;
+* :func:`spin`: the EventsExecutor driven by ``spin_once`` (its ``spin()`` is broken in the
+  Jazzy wheels, ../shared/notes/ros2-from-pip.md), with the shutdown handling of ros2/examples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from furuta_interfaces.msg import CycleMarker, FrictionEstimate, FurutaState
+
+from . import cdr, realtime
+
+#: readers: reliable, depth 10: what the measured rates of the notes were taken with
+CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: writers: depth 100 (0.1 s at 1 kHz), so a recorder falling briefly behind loses nothing (a
+#: reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is
+#: full); the loop's readers keep their own short queues
+PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: readers for which every state is one integration step (friction estimator, observer): 1 s at
+#: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
+#: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine
+SAMPLE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: name, default, description and its allowed range or choices."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: Sequence[str] | None = None
+    read_only: bool = False  # read at start; ``param set`` is refused by rclpy itself
+
+    def descriptor(self) -> ParameterDescriptor:
+        """ParameterDescriptor with the range (ros2 param describe shows it)."""
+        d = ParameterDescriptor(name=self.name, description=self.description,
+                                read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        elif self.low is not None and self.high is not None:
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
+                                                step=0)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
+                                                             to_value=float(self.high), step=0.0)]
+        if isinstance(self.default, float):
+            d.dynamic_typing = True  # `param set x 3400` sends an integer; accept it as a number
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Reason the value is refused, or None."""
+        if isinstance(self.default, bool) != isinstance(value, bool):
+            return f'{self.name} = {value!r}: must be {type(self.default).__name__}'
+        if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
+            if not isinstance(value, (int, float)):
+                return f'{self.name} = {value!r}: must be a number'
+            if not math.isfinite(value):
+                return f'{self.name} = {value!r}: must be finite'
+            if self.low is not None and value < self.low:
+                return f'{self.name} = {value!r}: must be >= {self.low}'
+            if self.high is not None and value > self.high:
+                return f'{self.name} = {value!r}: must be <= {self.high}'
+        if self.choices and value not in self.choices:
+            return f'{self.name} = {value!r}: must be one of {", ".join(self.choices)}'
+        return None
+
+
+class ParameterSnapshot:
+    """Declare ``specs`` on ``node``; keep a validated, immutable snapshot built by ``build``.
+
+    ``build(values: dict) -> snapshot`` is the core's constructor (it raises ValueError naming the
+    parameter for anything the core refuses). The loop reads :attr:`current` once per tick.
+    """
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec],
+                 build: Callable[[dict[str, Any]], Any]) -> None:
+        self._specs = {s.name: s for s in specs}
+        self._build = build
+        for spec in specs:
+            node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        self._values = {name: node.get_parameter(name).value for name in self._specs}
+        for name, value in self._values.items():
+            reason = self._specs[name].check(value)
+            if reason:
+                raise ValueError(reason)
+        self.current = build(dict(self._values))
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, parameters: list) -> SetParametersResult:
+        candidate = dict(self._values)
+        for p in parameters:
+            if p.name not in self._specs:
+                continue  # not ours (use_sim_time and the like)
+            reason = self._specs[p.name].check(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            candidate[p.name] = p.value
+        if candidate == self._values:
+            return SetParametersResult(successful=True)
+        try:
+            snapshot = self._build(candidate)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._values, self.current = candidate, snapshot
+        return SetParametersResult(successful=True)
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """The parameter values behind the current snapshot."""
+        return dict(self._values)
+
+
+def declare_read_only(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
+    """Declare every spec read-only (read at start, ``param set`` refused); returns the values."""
+    values = {}
+    for spec in specs:
+        descriptor = spec.descriptor()
+        descriptor.read_only = True
+        values[spec.name] = node.declare_parameter(spec.name, spec.default, descriptor).value
+    return values
+
+
+def stamp_ns(header: Any) -> int:
+    """Header stamp as integer nanoseconds."""
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def set_stamp(header: Any, ns: int) -> None:
+    """Write integer nanoseconds into a header stamp."""
+    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def state_message(ns: int, x: Sequence[float]) -> FurutaState:
+    """FurutaState with stamp ``ns`` and state (φ, φ̇, θ, θ̇)."""
+    msg = FurutaState(phi=float(x[0]), phi_dot=float(x[1]), theta=float(x[2]), theta_dot=float(x[3]))
+    set_stamp(msg.header, ns)
+    return msg
+
+
+def state_vector(msg: FurutaState) -> tuple[float, float, float, float]:
+    """(φ, φ̇, θ, θ̇) of a FurutaState."""
+    return (msg.phi, msg.phi_dot, msg.theta, msg.theta_dot)
+
+
+def torque_message(ns: int, torque: float) -> WrenchStamped:
+    """WrenchStamped carrying a torque about the motor axis (wrench.torque.z) [Nm]."""
+    msg = WrenchStamped()
+    set_stamp(msg.header, ns)
+    msg.wrench.torque.z = float(torque)
+    return msg
+
+
+def cycle_marker_message(ns: int, event: int, cycle: str, scheme: str, repeat: int,
+                         duration_s: float) -> CycleMarker:
+    """CycleMarker (START = 0, END = 1) of one evaluation window, stamped ``ns``."""
+    msg = CycleMarker(event=event, cycle=cycle, scheme=scheme, repeat=repeat, duration_s=duration_s)
+    set_stamp(msg.header, ns)
+    return msg
+
+
+def set_string_parameter(client: Any, name: str, value: str,
+                         answered: Callable[[bool, str], None]) -> None:
+    """Ask a node's ``set_parameters`` service (``client``) for ``name = value``, asynchronously.
+
+    ``answered(ok, reason)`` runs with the service's verdict; no answer is a refusal.
+    """
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value=value))])
+
+    def done(future: Any) -> None:
+        result = future.result().results[0] if future.result() else None
+        answered(bool(result and result.successful), result.reason if result else 'no answer')
+    client.call_async(request).add_done_callback(done)
+
+
+class StatePublisher:
+    """Publishes FurutaState from vectors, as CDR bytes (:mod:`furuta_ros_support.cdr`)."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self._pub = node.create_publisher(FurutaState, topic, PUBLISHER_QOS)
+
+    def publish(self, ns: int, x: Sequence[float]) -> None:
+        """Publish state x with stamp ns."""
+        self._pub.publish(cdr.encode_state(ns, x))
+
+
+class TorquePublisher:
+    """Publishes WrenchStamped torques (wrench.torque.z), as CDR bytes."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self._pub = node.create_publisher(WrenchStamped, topic, PUBLISHER_QOS)
+
+    def publish(self, ns: int, torque: float) -> None:
+        """Publish a torque [Nm] with stamp ns."""
+        self._pub.publish(cdr.encode_torque(ns, torque))
+
+
+#: the loop's topics by message type: (rclpy class, decoder of its raw payload)
+DECODERS: dict[str, tuple[type, Callable[[bytes], tuple]]] = {
+    'state': (FurutaState, cdr.decode_state),
+    'torque': (WrenchStamped, cdr.decode_torque),
+    'friction': (FrictionEstimate, cdr.decode_friction),
+}
+
+
+def subscribe_raw(node: Node, kind: str, topic: str, callback: Callable[..., None],
+                  qos: QoSProfile) -> Any:
+    """Subscribe ``topic`` raw and call ``callback(*decoded fields)`` per message.
+
+    ``kind`` is a key of :data:`DECODERS`. A payload that does not decode is dropped with a
+    warning naming the topic and the fault (throttled), and the loop goes on.
+    """
+    msg_type, decode = DECODERS[kind]
+    logger = node.get_logger()
+
+    def on_payload(payload: bytes) -> None:
+        try:
+            fields = decode(payload)
+        except cdr.WireError as exc:
+            logger.warning(f'{topic}: {exc}; message dropped', throttle_duration_sec=5.0)
+            return
+        callback(*fields)
+
+    return node.create_subscription(msg_type, topic, on_payload, qos, raw=True)
+
+
+class StatusPublisher:
+    """One node's DiagnosticStatus on /furuta/status (diagnostic_msgs), stamped now."""
+
+    def __init__(self, node: Node, name: str, hardware_id: str) -> None:
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, '/furuta/status', 10)
+        self.name, self.hardware_id = name, hardware_id
+
+    def publish(self, faults: Sequence[str], values: dict[str, str], ok_message: str = 'ok') -> None:
+        """ERROR with the faults joined as the message, or OK; ``values`` as key/value pairs."""
+        status = DiagnosticStatus(name=self.name, hardware_id=self.hardware_id,
+                                  level=DiagnosticStatus.ERROR if faults else DiagnosticStatus.OK,
+                                  message='; '.join(faults) or ok_message)
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(msg)
+
+
+#: declared by the loop nodes; :func:`spin` applies it before the executor starts its threads
+REALTIME_PRIORITY = ParamSpec(
+    'realtime_priority', 0, 'SCHED_FIFO priority of the node process, 1-99, for a real-time run '
+    '(0: normal scheduling); read at start', 0, realtime.MAX_PRIORITY, read_only=True)
+
+
+def apply_realtime_priority(node: Node) -> None:
+    """Schedule the node's process as its ``realtime_priority`` says; log what the OS did.
+
+    Not in lockstep (a node on ``use_sim_time``, or one whose ``lockstep`` attribute is true):
+    there the loop runs as fast as it can, and at SCHED_FIFO it would take the whole machine
+    from everything unprivileged beside it (a recorder, the test): measured, a lockstep graph at
+    priority 50 left the benchmark's own monitor no time to read a status message in 20 s.
+    """
+    priority = node.get_parameter(REALTIME_PRIORITY.name).value
+    lockstep = getattr(node, 'lockstep', False) or (
+        node.has_parameter('use_sim_time') and node.get_parameter('use_sim_time').value)
+    if priority and lockstep:
+        node.get_logger().warning(f'realtime_priority = {priority} ignored: lockstep runs as fast '
+                                  'as it can and needs no real-time scheduling')
+        return
+    report = realtime.set_fifo_priority(priority)
+    if report.refused:
+        node.get_logger().warning(report.message())
+    elif report.priority:
+        node.get_logger().info(report.message())
+
+
+def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
+    """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_factory()
+        if node.has_parameter(REALTIME_PRIORITY.name):
+            apply_realtime_priority(node)
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
