@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -24,6 +25,8 @@ from furuta_bench.bags.arguments import add_play_arguments, parse_node_arguments
 from furuta_bench.bags.bagread import BagError, read_bag
 from furuta_bench.bags.recorder_node import message_class
 
+#: how long the player waits, after the last message, for its readers to acknowledge it [s]
+ACK_WAIT_S = 5.0
 PLAY_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -93,6 +96,12 @@ def play(args: argparse.Namespace) -> int:
                     clock.clock.sec, clock.clock.nanosec = divmod(t, 1_000_000_000)
                     clock_pub.publish(clock)
                 pubs[topic].publish(data)
+        # a reliable writer destroyed with data in flight drops it (a replayed run once came
+        # back one estimate short): wait until every reader has acknowledged the last message
+        unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))]
+        if unacked:
+            print(f'furuta bag play: not acknowledged within {ACK_WAIT_S:g} s on '
+                  f'{", ".join(unacked)}', file=sys.stderr)
         print(f'furuta bag play: {len(stamps)} messages on {len(topics)} topics, '
               f'latest {late_max * 1e3:.1f} ms behind the recorded timing', file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
