@@ -60,9 +60,9 @@ def plant_status(node, seconds: float) -> dict[str, float]:
     return latest
 
 
-def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
-        priority: int) -> dict[str, float]:
-    """Start the graph in ``mode``, wait for the loop, measure for ``seconds``.
+def start_graph(mode: str, rate: float, domain: int, sync: str, priority: int
+                ) -> tuple[list[subprocess.Popen], str]:
+    """The four loop processes in ``mode`` on DDS domain ``domain``; their log directory.
 
     ``priority`` > 0 puts plant_sim, friction_estimator and controller at SCHED_FIFO ``priority``
     and the observer 10 below: its estimate is not fed back here (``observed`` all false), so it
@@ -82,36 +82,63 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
              start(env, logdir, 'furuta_friction', 'friction_estimator', period, rt),
              start(env, logdir, 'furuta_controller', 'controller', sim_time, period,
                    f'friction_sync:={sync}', rt)]
+    return procs, logdir
+
+
+def wait_for_loop(node) -> dict[str, float]:
+    """Wait (up to 2 min) until the loop is closed and running; its statistics at that point."""
+    for _ in range(120):
+        if plant_status(node, 1.0).get('periods', 0) > 0:
+            break
+    return plant_status(node, 1.5)
+
+
+def stop_graph(procs: list[subprocess.Popen]) -> None:
+    """SIGINT every process group, SIGKILL what has not ended 10 s later."""
+    for p in procs:
+        os.killpg(p.pid, signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+def window(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
+    """Periods, their rate and the missed share between two plant_sim statistics.
+
+    Over the measured window only: start-up (discovery, the first periods) is not counted; the
+    rate is periods over the two status messages' stamps (plant_sim's wall clock).
+    """
+    periods = after.get('periods', 0) - before.get('periods', 0)
+    missed = after.get('missed', 0) - before.get('missed', 0)
+    interval = max(1e-9, after.get('stamp_s', 0.0) - before.get('stamp_s', 0.0))
+    return {'window_periods': periods, 'window_rate_hz': periods / interval,
+            'window_missed_percent': 100.0 * missed / max(1, periods)}
+
+
+def cpu_loads(procs: list[subprocess.Popen], cpu_before: list[float], wall_s: float) -> list[float]:
+    """CPU of each process since ``cpu_before`` (cpu_seconds of each), in cores."""
+    return [(c1 - c0) / wall_s for c0, c1 in zip(cpu_before, [cpu_seconds(p.pid) for p in procs],
+                                                  strict=True)]
+
+
+def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
+        priority: int) -> dict[str, float]:
+    """Start the graph in ``mode`` (:func:`start_graph`), wait for the loop, measure for ``seconds``."""
+    procs, _ = start_graph(mode, rate, domain, sync, priority)
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('bench_graph')
     try:
-        for _ in range(120):  # wait until the loop is closed and running
-            if plant_status(node, 1.0).get('periods', 0) > 0:
-                break
-        before = plant_status(node, 1.5)
+        before = wait_for_loop(node)
         cpu_before, wall_before = [cpu_seconds(p.pid) for p in procs], time.monotonic()
         after = plant_status(node, seconds)
-        wall = time.monotonic() - wall_before
-        cpu = [(c1 - c0) / wall for c0, c1 in zip(cpu_before, [cpu_seconds(p.pid) for p in procs],
-                                                   strict=True)]
+        cpu = cpu_loads(procs, cpu_before, time.monotonic() - wall_before)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        for p in procs:
-            os.killpg(p.pid, signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-    periods = after.get('periods', 0) - before.get('periods', 0)
-    missed = after.get('missed', 0) - before.get('missed', 0)
-    # over the measured window only: start-up (discovery, the first periods) is not counted
-    # periods between two status messages over their stamps' interval (plant_sim's wall clock)
-    interval = max(1e-9, after.get('stamp_s', 0.0) - before.get('stamp_s', 0.0))
-    return {**after, 'theta_end': after.get('theta', float('nan')), 'window_periods': periods,
-            'window_rate_hz': periods / interval,
-            'window_missed_percent': 100.0 * missed / max(1, periods),
+        stop_graph(procs)
+    return {**after, 'theta_end': after.get('theta', float('nan')), **window(before, after),
             'cpu': dict(zip(NODES, cpu, strict=True))}
 
 

@@ -83,20 +83,17 @@ def arm_terms(sig: dict[str, np.ndarray], friction: FrictionParams) -> dict[str,
     return terms
 
 
-def row_data(run, plant: FurutaParams, friction: FrictionParams, row: str
-             ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """(t, z, terms) of one row: z = p − ∫ known forcing, ż = what the model lacks."""
+def row_data(run, plant: FurutaParams, friction: FrictionParams
+             ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]], np.ndarray]:
+    """Per row (t, z, terms), z = p − ∫ known forcing so that ż is what the model lacks; and φ̇."""
     p_phi, p_theta, dL_dtheta, sig = wf.momentum_balance(run, plant)
     t = run.t
     dt = np.diff(t, prepend=t[0])
-    if row == 'arm':
-        forcing = sig['u'] - lugre.steady_state_force(sig['vel'], friction)
-        z = p_phi - np.cumsum(forcing * dt)
-        terms = arm_terms(sig, friction)
-    else:
-        z = p_theta - np.cumsum(dL_dtheta * dt)
-        terms = {'theta_dot': sig['theta_dot'], 'sgn_theta_dot': np.sign(sig['theta_dot'])}
-    return t, z, terms
+    forcing = sig['u'] - lugre.steady_state_force(sig['vel'], friction)
+    rows = {'arm': (t, p_phi - np.cumsum(forcing * dt), arm_terms(sig, friction)),
+            'pendulum': (t, p_theta - np.cumsum(dL_dtheta * dt),
+                         {'theta_dot': sig['theta_dot'], 'sgn_theta_dot': np.sign(sig['theta_dot'])})}
+    return rows, sig['vel']
 
 
 def pieces(t: np.ndarray, z: np.ndarray, inputs: np.ndarray, vel: np.ndarray | None
@@ -154,18 +151,18 @@ def pysindy_fit(t, z, terms: dict[str, np.ndarray], row: str, vel: np.ndarray | 
 def first_family(kept: dict[str, float]) -> str:
     """The family of the largest kept term, friction levels aside."""
     for name in kept:
-        family = FAMILY.get(name.split('_cos')[0].split('_sin')[0].split('_+')[0].split('_-')[0],
-                            FAMILY.get(name.split('_')[0], name))
+        # a term is named by its family's key, or by that key and a suffix (ripple_cos3, bump_+0.25_0.4)
+        family = FAMILY.get(name) or FAMILY.get(name.split('_')[0], name)
         if family != 'friction_level':
             return family
     return 'nothing'
 
 
-def find(run, plant: FurutaParams, friction: FrictionParams, drop_sticking: bool,
-         setting: tuple[float, float]) -> dict[str, dict[str, float]]:
-    """PySINDy's kept terms per row of one run, for (threshold [Nm], ridge)."""
-    vel = wf.momentum_balance(run, plant)[3]['vel'] if drop_sticking else None
-    return {row: pysindy_fit(*row_data(run, plant, friction, row), row, vel, *setting)
+def find(data: tuple[dict, np.ndarray], drop_sticking: bool, setting: tuple[float, float]
+         ) -> dict[str, dict[str, float]]:
+    """PySINDy's kept terms per row of one run (its :func:`row_data`), for (threshold [Nm], ridge)."""
+    rows, vel = data
+    return {row: pysindy_fit(*rows[row], row, vel if drop_sticking else None, *setting)
             for row in ('arm', 'pendulum')}
 
 
@@ -184,11 +181,11 @@ def main() -> int:
     """Calibrate each variant's threshold on the clean run, then one line per run."""
     plant, friction = FurutaParams(), FrictionParams()
     pairs = {case: simulated_pair(effects) for case, effects in CASES.items()}
+    data = {case: row_data(fit, plant, friction) for case, (fit, _) in pairs.items()}
     settings = {}
     for drop_sticking in (False, True):
-        fit = pairs['clean'][0]
         for setting in [(th, ridge) for ridge in RIDGES for th in THRESHOLDS_NM]:
-            kept = find(fit, plant, friction, drop_sticking, setting)
+            kept = find(data['clean'], drop_sticking, setting)
             print(f'clean run, stick phases {"dropped" if drop_sticking else "kept"}, threshold '
                   f'{1e3 * setting[0]:g} mNm, ridge {setting[1]:g}: {summary(kept)}', flush=True)
             if clean(kept):
@@ -203,7 +200,7 @@ def main() -> int:
           'PySINDy, stick phases left out')
     for case, (fit, val) in pairs.items():
         ours = describe(wf.find_furuta([fit], [val], plant=plant)['added'])
-        out = [summary(find(fit, plant, friction, d, settings[d])) for d in (False, True)]
+        out = [summary(find(data[case], d, settings[d])) for d in (False, True)]
         print(f'{case} | {ours} | {out[0]} | {out[1]}', flush=True)
     return 0
 

@@ -30,14 +30,21 @@ from __future__ import annotations
 
 import collections
 import os
-import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 import rclpy
-from bench_graph import NODES, cpu_seconds, plant_status, start
+from bench_graph import (
+    NODES,
+    cpu_loads,
+    cpu_seconds,
+    plant_status,
+    start_graph,
+    stop_graph,
+    wait_for_loop,
+    window,
+)
 
 CATEGORIES = ('publish', 'clock', 'the node\'s work', 'rclpy Python', 'executor (native)', 'other')
 
@@ -78,24 +85,13 @@ def main() -> int:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 15.0
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
     domain = 63
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
-    logdir = tempfile.mkdtemp(prefix='profile_graph_')
-    period = f'sample_time:={1.0 / rate}'
-    procs = [start(env, logdir, 'furuta_plant_sim', 'plant_sim', 'clock_mode:=realtime',
-                   f'rate_hz:={rate}'),
-             start(env, logdir, 'furuta_controller', 'observer', period),
-             start(env, logdir, 'furuta_friction', 'friction_estimator', period),
-             start(env, logdir, 'furuta_controller', 'controller', period)]
+    procs, logdir = start_graph('realtime', rate, domain, 'same_stamp', 0)
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('profile_graph')
     spy = os.path.join(os.environ.get('VIRTUAL_ENV', '.venv'), 'bin', 'py-spy')
     outputs = {name: os.path.join(logdir, f'{name}.raw') for name in NODES}
     try:
-        for _ in range(120):
-            if plant_status(node, 1.0).get('periods', 0) > 0:
-                break
-        before = plant_status(node, 1.0)
+        before = wait_for_loop(node)
         cpu0, wall0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
         spies = [subprocess.Popen([spy, 'record', '--pid', str(p.pid), '--duration', str(int(seconds)),
                                    '--rate', '250', '--nonblocking', '--format', 'raw',
@@ -105,24 +101,15 @@ def main() -> int:
         after = plant_status(node, seconds + 1.0)
         for s in spies:
             s.wait(timeout=60)
-        wall = time.monotonic() - wall0
-        cpu = [(c1 - c0) / wall for c0, c1 in zip(cpu0, [cpu_seconds(p.pid) for p in procs], strict=True)]
+        cpu = cpu_loads(procs, cpu0, time.monotonic() - wall0)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        for p in procs:
-            os.killpg(p.pid, signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-    periods = after.get('periods', 0) - before.get('periods', 0)
-    missed = after.get('missed', 0) - before.get('missed', 0)
-    interval = max(1e-9, after.get('stamp_s', 0.0) - before.get('stamp_s', 0.0))
-    achieved = max(periods, 1) / interval
+        stop_graph(procs)
+    w = window(before, after)
+    achieved = max(w['window_rate_hz'], 1e-9)  # plant ticks per second over the window
     print(f'{rate:.0f} Hz, {seconds:.0f} s sampled, normal scheduling, same_stamp: '
-          f'{achieved:.0f} plant ticks/s, {100 * missed / max(periods, 1):.1f} % of them missed; '
+          f'{achieved:.0f} plant ticks/s, {w["window_missed_percent"]:.1f} % of them missed; '
           'µs below are per tick')
     for name, load in zip(NODES, cpu, strict=True):
         if not os.path.exists(outputs[name]):

@@ -278,6 +278,12 @@ class InverseModelFit:
                 zip(self.names, self.theta, self.std, strict=True)}
 
 
+def zero_phase_lowpass(x: np.ndarray, cutoff_hz: float, fs: float, order: int = 4) -> np.ndarray:
+    """Butterworth low-pass of ``order`` at ``cutoff_hz`` run forwards and backwards (no lag)."""
+    b, a = signal.butter(order, cutoff_hz / (fs / 2))
+    return signal.filtfilt(b, a, x)
+
+
 def filtered_derivatives(t: np.ndarray, q: np.ndarray, *, cutoff_hz: float,
                          order: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Zero-phase Butterworth low-pass of q, then central differences: (q_f, q̇, q̈)."""
@@ -285,8 +291,7 @@ def filtered_derivatives(t: np.ndarray, q: np.ndarray, *, cutoff_hz: float,
     fs = 1.0 / float(np.median(np.diff(t)))
     if not 0 < cutoff_hz < fs / 2:
         raise ValueError(f'cutoff_hz = {cutoff_hz!r}: must be in (0, {fs / 2:g}) for {fs:g} Hz data')
-    b, a = signal.butter(order, cutoff_hz / (fs / 2))
-    qf = signal.filtfilt(b, a, q)
+    qf = zero_phase_lowpass(q, cutoff_hz, fs, order)
     qd = np.gradient(qf, t)
     return qf, qd, np.gradient(qd, t)
 

@@ -34,7 +34,6 @@ import numpy as np
 
 #: XCDR1 little endian encapsulation, as rclpy/Fast DDS write it
 CDR_LE = b'\x00\x01\x00\x00'
-ENCAPSULATION = CDR_LE
 _HEAD = struct.Struct('<iII')  # sec, nanosec, frame_id length
 _U32 = struct.Struct('<I')
 
@@ -225,7 +224,7 @@ def encode_records(layout: MessageLayout, stamps_ns: np.ndarray, strings: tuple[
     """Records of ``layout`` (bytes via ``rec[i].tobytes()``); float64 fields not given are 0."""
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
     rec = np.zeros(len(stamps_ns), dtype=record_dtype(layout, strings))
-    rec['encapsulation'] = ENCAPSULATION
+    rec['encapsulation'] = CDR_LE
     rec['sec'] = stamps_ns // 1_000_000_000
     rec['nanosec'] = stamps_ns % 1_000_000_000
     for name, text in zip(layout.strings, strings, strict=True):

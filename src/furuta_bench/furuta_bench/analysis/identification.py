@@ -297,16 +297,14 @@ def identify_idim(runs: list[Run], validation: list[Run], *, cutoff_hz: float = 
     The error is ||F − F_model|| / ||F||, with F the motor force as measured and, as IDIM-LS's
     parallel filtering would have it, with F low-passed by the same filter as the position.
     """
-    from scipy.signal import butter, filtfilt
-
     def errors(run: Run, theta: np.ndarray) -> dict:
         force = _need(run, 'force_gain') * run['input']
         _, qd, qdd = idf.filtered_derivatives(run.t, run['q'], cutoff_hz=cutoff_hz)
         pred = idf.idim_regressors(qd, qdd) @ theta
         fs = 1.0 / float(np.median(np.diff(run.t)))
-        b, a = butter(4, cutoff_hz / (fs / 2))
+        filtered = idf.zero_phase_lowpass(force, cutoff_hz, fs)
         return {'source': run.source, 'relative_error': idf.relative_error(force, pred),
-                'relative_error_filtered': idf.relative_error(filtfilt(b, a, force), pred)}
+                'relative_error_filtered': idf.relative_error(filtered, pred)}
     results = []
     for r in runs:
         force = _need(r, 'force_gain') * r['input']
@@ -372,9 +370,8 @@ GRAVITY_JOINT_PARAMETERS = ('J', 'm_cx', 'F_v', 'F_c', 'offset')
 
 
 def _zero_phase(x: np.ndarray, cutoff_hz: float, fs: float) -> np.ndarray:
-    """Third-order Butterworth low-pass run forwards and backwards (no phase lag)."""
-    b, a = signal.butter(3, min(cutoff_hz / (fs / 2), 0.99))
-    return signal.filtfilt(b, a, x)
+    """Third-order zero-phase low-pass, the cut-off held below 0.99 of Nyquist."""
+    return idf.zero_phase_lowpass(x, min(cutoff_hz, 0.495 * fs), fs, order=3)
 
 
 def gravity_joint_regressors(run: Run) -> tuple[np.ndarray, np.ndarray]:
