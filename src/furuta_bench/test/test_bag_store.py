@@ -79,6 +79,50 @@ def test_abandoned_writer_leaves_every_committed_segment_readable(tmp_path: path
     assert any('.open' in p for p in got.problems)
 
 
+@pytest.mark.parametrize('where', ['read', 'write', 'unlink', 'replace'])
+def test_a_commit_interrupted_by_sigint_is_finished_on_close(
+        tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch, where: str) -> None:
+    """SIGINT arrives as KeyboardInterrupt inside a segment's commit; close() still lists every message.
+
+    What the recorder met on the graph: the bench stopped it while a subscription callback was
+    committing a segment, and the last segment was left unlisted.
+    """
+    import os as os_module
+    clock = [0.0]
+    bag = tmp_path / 'bag'
+    w = SegmentedBagWriter(bag, segment_s=0.5, clock=lambda: clock[0])
+    targets = {'read': (pathlib.Path, 'read_text'), 'write': (pathlib.Path, 'write_text'),
+               'unlink': (pathlib.Path, 'unlink'), 'replace': (os_module, 'replace')}
+    owner, name = targets[where]
+    original = getattr(owner, name)
+    armed = [False]
+
+    def interrupted(*args, **kwargs):
+        # only in the writer's own steps after rosbags closed the segment (segment.yaml, the move)
+        path = str(args[0])
+        if armed[0] and '.open' in path and (where in ('read', 'unlink') or 'segment.yaml' in path
+                                              or path.endswith('.mcap')):
+            armed[0] = False
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, interrupted)
+    write_states(w, clock, 400, 1000.0)
+    armed[0] = True
+    clock[0] = 1.0
+    with pytest.raises(KeyboardInterrupt):
+        w.write(STATE, 400_000_000, w_last_state())
+    w.close()
+    got = bagread.read_bag(bag)
+    assert got.complete, got.problems
+    assert got.topics[STATE].count == 401 and got.metadata_count == 801
+
+
+def w_last_state() -> bytes:
+    """One more FurutaState, serialised."""
+    return cdr.encode_furuta_states(np.array([400_000_000]), np.zeros((1, 4)))[0].tobytes()
+
+
 def test_mcap_cut_at_any_byte_yields_a_prefix_of_the_messages(tmp_path: pathlib.Path) -> None:
     """A storage file cut off anywhere (no footer) gives exactly the messages before the cut."""
     tape = simulate(scenario=Scenario(duration=0.3))

@@ -11,6 +11,7 @@ import pytest
 from furuta_bench.sim.lockstep import simulate
 from furuta_bench.sim.scenario import Scenario
 from furuta_controller.metrics import error_matrix
+from furuta_friction.params import FrictionParams
 
 FIELDS = ('true_state', 'measured_state', 'estimated_state', 'friction_estimate', 'friction_z',
           'arm_torque', 'applied_torque', 'plant_friction')
@@ -40,6 +41,11 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.friction_drift_rate': 0.05, 'effects.pendulum_viscous': 1e-4},
     {'estimator.model': 'lugre_euler', 'effects.resonance_gain': 50.0,
      'estimator.velocity_source': 'measured', 'controller.kind': 'continuous'},
+    {'estimator.model': 'lugre_freidovich', 'effects.actuator_lag': 0.01,
+     'effects.motor_gain_error': 0.2, 'controller.drive_lag_s': 0.01, 'controller.drive_gain': 1.2,
+     'effects.ripple_amplitude': 3e-3, 'effects.ripple_harmonic': 12.0,
+     'estimator.params': FrictionParams(ripple_nm=3e-3, ripple_harmonic=12.0, bump_amplitude=0.5,
+                                        bump_centre=0.05, bump_width=0.2, drag_nm_s2=1e-3)},
 ])
 def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
     """The numba loop and the loop over the node cores give the same tape (to rounding)."""

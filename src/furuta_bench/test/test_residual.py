@@ -107,29 +107,6 @@ def test_pendulum_joint_friction_is_found_in_the_pendulum_row() -> None:
     assert found[1]['error_reduction'] >= 0.5
 
 
-def test_closing_the_loop_lowers_q11_on_the_simulator_carrying_the_effect(tmp_path: pathlib.Path) -> None:
-    """Closing the loop: the effect found lowers Q11 when the estimator carries it.
-
-    Position-dependent friction nobody declared: found on an arm run, written into the friction
-    estimator's parameters (and read back from YAML), and the cycles re-run on the Furuta plant
-    carrying the same effect: Q11 with the extended model is below Q11 with the model as it was.
-    """
-    from furuta_bench.analysis.closeloop import close_the_loop
-    result = close_the_loop(cycles=('zero', 'step'))
-    assert result['report']['added'][0]['effect'] == 'position_friction'
-    path = tmp_path / 'extended.yaml'
-    path.write_text(yaml.safe_dump(result['extended_model']))
-    values = dict(yaml.safe_load(path.read_text())['friction_estimator']['ros__parameters'])
-    assert values.pop('model') == 'lugre_freidovich'
-    extended = FrictionParams(**values)
-    np.testing.assert_allclose([extended.pos_amplitude, extended.pos_harmonic, extended.pos_phase],
-                               [0.4, 2.0, 0.7], rtol=0.1)
-    q = result['q11']
-    assert q['zero']['after'] < 0.6 * q['zero']['before'], q  # measured: 2.72e-3 -> 1.34e-3
-    assert q['step']['after'] < q['step']['before'], q
-    assert all(c['before'] < c['none'] for c in q.values())
-
-
 # -- real data -------------------------------------------------------------------------------------
 
 def cable_run() -> dataio.Run:

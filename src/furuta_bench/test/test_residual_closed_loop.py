@@ -63,6 +63,10 @@ CASES = {
                        Added('quadratic_drag', None), [('drag_nm_s2_per_rad2', 2e-3, 0.2)]),
     'friction_drift': ({'friction_drift_rate': 0.02}, {'friction_drift'}, 'arm',
                        Added('friction_drift', None), [('drift_per_s', 0.02, 0.2)]),
+    # a voltage-driven motor's back-EMF, k_t k_m / R_m = 0.042² / 0.84 = 2.1e-3 Nm s/rad
+    'back_emf': ({'motor_resistance_ohm': 0.84, 'motor_torque_constant': 0.042,
+                  'motor_emf_constant': 0.042}, {'viscous_friction'}, 'arm',
+                 Added('viscous_friction', None), [('viscous_nm_s_per_rad', 2.1e-3, 0.2)]),
     'pendulum_viscous': ({'pendulum_viscous': 1e-3}, {'pendulum_joint_friction'}, 'pendulum',
                          Added('pendulum_joint_friction', None), [('viscous_nm_s_per_rad', 1e-3, 0.2)]),
     'pendulum_coulomb': ({'pendulum_coulomb': 5e-4, 'pendulum_coulomb_width': 0.01},

@@ -11,6 +11,8 @@ controller:
     use_friction: true  # add the friction estimate to the torque
     friction_sync: same_stamp  # same_stamp: wait for the estimate of this state (exact, as the lockstep runner); latest: use the newest estimate, at most a period old (one hop less in real time) one of: same_stamp, latest
     filter_hz: 0.0  # control-signal low-pass [Hz], 0 = off (250 on the device) [0.0 .. 100000.0]
+    drive_gain: 1.0  # the drive gives drive_gain times its command: the command is divided by it (furuta residual: 1 + gain_error) [0.001 .. 1000.0]
+    drive_lag_s: 0.0  # first-order lag of the drive [s], corrected by a lead (1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag) [0.0 .. 1.0]
     swing_up: false  # energy swing-up with switch to LQ
     stale_periods: 200  # periods without a fresh state before the fault (0.2 s at 1 kHz: a loaded 2-core machine stalls for tens of ms) [1 .. 100000]
     k_u: 10.96  # voltage constant [V/Nm] (section 4.1) [1e-06 .. 1000000.0]

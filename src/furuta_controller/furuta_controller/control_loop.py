@@ -6,20 +6,23 @@ once everything the law needs for a stamp is in, computes the torque of section 
 
     M = controller(x − x_ref) + F_F,
 
-low-pass filtered (``filter_hz``, 0 = off) and clamped to ±u_max/k_u; a non-finite input or
-output latches a fault (:class:`~furuta_controller.safety.FaultLatch`) and the torque is zero
-until it is cleared. The node only converts messages and publishes what this returns.
+low-pass filtered (``filter_hz``, 0 = off), corrected for the drive (``drive_gain``,
+``drive_lag_s``: :class:`~furuta_controller.filters.DriveCompensation`) and clamped to
+±u_max/k_u; a non-finite input or output latches a fault
+(:class:`~furuta_controller.safety.FaultLatch`) and the torque is zero until it is cleared.
+The node only converts messages and publishes what this returns.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from furuta_plant_sim.model import FurutaParams
 
-from .filters import FirstOrderLowPass
+from .filters import DriveCompensation, FirstOrderLowPass
 from .lq import LQDesign, design_lq
 from .safety import FaultLatch, all_finite, safe_torque
 from .swingup import SwingUpController
@@ -38,6 +41,8 @@ class ControllerSettings:
     swing_up: bool
     stale_periods: int
     sample_time: float
+    drive_gain: float = 1.0
+    drive_lag_s: float = 0.0
 
 
 def build_settings(v: dict) -> ControllerSettings:
@@ -48,10 +53,12 @@ def build_settings(v: dict) -> ControllerSettings:
     plant = FurutaParams(k_u=float(v['k_u']), u_max=float(v['u_max']))
     lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
                    sample_time=float(v['sample_time']))
+    drive = float(v.get('drive_gain', 1.0)), float(v.get('drive_lag_s', 0.0))
+    DriveCompensation(*drive, float(v['sample_time']))  # refuses a bad value by name
     return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
                               v['use_friction'], v['friction_sync'] == 'same_stamp',
                               float(v['filter_hz']), v['swing_up'],
-                              int(v['stale_periods']), float(v['sample_time']))
+                              int(v['stale_periods']), float(v['sample_time']), *drive)
 
 
 class StampedControlLoop:
@@ -70,6 +77,7 @@ class StampedControlLoop:
         self._active: ControllerSettings | None = None
         self._law = None
         self._filter: FirstOrderLowPass | None = None
+        self._drive: DriveCompensation | None = None
 
     def on_state(self, s: ControllerSettings, ns: int, x: tuple, key: str) -> float | None:
         """A measured or estimated state (``key``) stamped ``ns``; the torque if the sample is complete."""
@@ -89,6 +97,7 @@ class StampedControlLoop:
             self._active = s
             self._law = SwingUpController(s.plant, s.lq) if s.swing_up else s.lq
             self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
+            self._drive = DriveCompensation(s.drive_gain, s.drive_lag_s, s.sample_time)
         if ns not in self._states['measured'] or (any(s.observed) and ns not in
                                                    self._states['estimated']):
             return None
@@ -111,6 +120,8 @@ class StampedControlLoop:
         torque = self._law.torque(x, self.reference) + friction
         if self._filter:
             torque = self._filter.step(torque)
+        if math.isfinite(torque):  # a NaN would stay in the lead's state
+            torque = self._drive.step(torque)
         torque, finite = safe_torque(torque, s.plant.torque_limit)
         if not finite:
             self.latch.trip('non-finite torque')

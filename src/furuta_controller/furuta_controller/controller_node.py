@@ -4,8 +4,9 @@ The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLo
 sample it waits for the state it feeds back (measured, or the observer's per
 ``observed``) and, with ``use_friction``, the friction estimate of the same stamp
 (``friction_sync: latest`` takes the newest estimate instead, one hop less in real time); then
-``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), clamp to
-±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none).
+``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), drive
+correction (``drive_gain``, ``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's
+stamp. Reference from /furuta/reference (zero if none).
 
 Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has
 run (100 states), latches a fault:
@@ -46,6 +47,10 @@ SPECS = [
               'old (one hop less in real time)', choices=('same_stamp', 'latest')),
     ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)',
               0.0, 1e5),
+    ParamSpec('drive_gain', 1.0, 'the drive gives drive_gain times its command: the command is '
+              'divided by it (furuta residual: 1 + gain_error)', 1e-3, 1e3),
+    ParamSpec('drive_lag_s', 0.0, 'first-order lag of the drive [s], corrected by a lead '
+              '(1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag)', 0.0, 1.0),
     ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
     ParamSpec('stale_periods', 200, 'periods without a fresh state before the fault (0.2 s at '
               '1 kHz: a loaded 2-core machine stalls for tens of ms)', 1, 100000),

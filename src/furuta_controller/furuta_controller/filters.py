@@ -1,10 +1,14 @@
-"""First-order low-pass filters with static gain one (section 3.1.3, "Signal Filtering")."""
+"""Filters of the command: first-order low-pass (section 3.1.3, "Signal Filtering"), drive correction."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from furuta_friction.params import FrictionParameterError
+
+from .kernels import LEAD_RATIO, drive_compensation_step
 
 
 class FirstOrderLowPass:
@@ -48,3 +52,44 @@ class FirstOrderLowPass:
         """Filter one sample and return the output."""
         self.y = self.alpha * self.y + (1.0 - self.alpha) * u
         return self.y
+
+
+class DriveCompensation:
+    """The command's correction for the drive the residual search measured: a gain and a lag.
+
+    A drive that gives ``g`` times its command through a first-order lag τ (``furuta residual``'s
+    ``motor_gain_error`` ``e = g − 1`` and ``input_lag`` τ) gets ``(1 + τ s/(1 + τ s/N)) u / g``
+    (kernels.drive_compensation_step, N = kernels.LEAD_RATIO). ``gain = 1, lag_s = 0`` (default)
+    passes the command through.
+
+    Parameters
+    ----------
+    gain : float
+        g [-], > 0.
+    lag_s : float
+        τ [s], >= 0.
+    sample_time : float
+        T [s], > 0.
+    """
+
+    def __init__(self, gain: float, lag_s: float, sample_time: float) -> None:
+        for name, value, lo in (('drive_gain', gain, 0.0), ('drive_lag_s', lag_s, None),
+                                ('sample_time', sample_time, 0.0)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value)
+                    and (value > lo if lo is not None else value >= 0)):
+                raise FrictionParameterError(name, value, 'must be a finite number '
+                                             + ('> 0' if lo is not None else '>= 0'))
+        self.gain = float(gain)
+        self.ratio, self.alpha = drive_lead(lag_s, sample_time)
+        self._state = np.zeros(2)
+
+    def step(self, u: float) -> float:
+        """The command for the torque ``u`` [Nm]."""
+        return drive_compensation_step(self._state, float(u), self.alpha, self.ratio, self.gain)
+
+
+def drive_lead(lag_s: float, sample_time: float) -> tuple[float, float]:
+    """(N, α) of kernels.drive_compensation_step for a lag τ = ``lag_s``; (0, 0) without a lag."""
+    if lag_s <= 0.0:
+        return 0.0, 0.0
+    return LEAD_RATIO, math.exp(-LEAD_RATIO * sample_time / lag_s)

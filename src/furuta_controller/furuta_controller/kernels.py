@@ -27,3 +27,23 @@ def high_gain_observer_advance(x_hat: np.ndarray, phi: float, theta: float, cont
     x_hat[1] += dt * d1
     x_hat[2] += dt * d2
     x_hat[3] += dt * d3
+
+
+#: high-frequency gain of the inverse lag, (1 + τ s)/(1 + τ s/N) at N = LEAD_RATIO: the lead
+#: stays within N + 1 of the command's noise, and tracks the inverse below N/(2π τ)
+LEAD_RATIO = 4.0
+
+
+@njit
+def drive_compensation_step(state: np.ndarray, u: float, alpha: float, ratio: float,
+                            gain: float) -> float:
+    """The command that makes a drive of gain ``gain`` and first-order lag τ give ``u`` [Nm].
+
+    ``u_c = (u + N (u − w)) / g`` with ``w`` the input low-passed at time constant τ/N
+    (``alpha = exp(−N T / τ)``): ``u_c = (1 + τ s / (1 + τ s / N)) u / g``, the drive's inverse
+    ``(1 + τ s) / g`` up to N/(2π τ) Hz. ``state`` is (w, unused); ``ratio`` 0
+    (no lag) passes ``u / g`` through. ``w`` starts at 0, where the drive starts: the first
+    command is boosted as the drive's own lag needs.
+    """
+    state[0] = alpha * state[0] + (1.0 - alpha) * u
+    return (u + ratio * (u - state[0])) / gain

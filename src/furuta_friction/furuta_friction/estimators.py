@@ -68,12 +68,13 @@ class FrictionEstimator:
              velocity_error: float = 0.0, position: float = 0.0) -> float:
         """Return F_F at this sample [Nm] and advance the state one period.
 
-        ``position`` (φ [rad]) matters only with position-dependent friction (``pos_amplitude``).
+        ``position`` (φ [rad]) matters only with the position terms of
+        :func:`~furuta_friction.kernels.extended_estimate` (``pos_*``, ``bump_*``, ``ripple_*``).
         """
-        return kernels.estimator_step(self.code, self._state, float(velocity), float(control),
-                                      float(position_error), float(velocity_error), self._pv,
-                                      self.sample_time) * kernels.position_scale(float(position),
-                                                                                 self._pv)
+        friction = kernels.estimator_step(self.code, self._state, float(velocity), float(control),
+                                          float(position_error), float(velocity_error), self._pv,
+                                          self.sample_time)
+        return kernels.extended_estimate(friction, float(position), float(velocity), self._pv)
 
 
 class NoFriction(FrictionEstimator):

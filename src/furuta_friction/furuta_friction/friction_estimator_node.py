@@ -56,7 +56,7 @@ def parameter_specs() -> list[ParamSpec]:
     for field in dataclasses.fields(FrictionParams):
         specs.append(ParamSpec(field.name, getattr(defaults, field.name),
                                f'{field.name} (FrictionParams; rotational units, Table C.2 default)',
-                               0.0, 1e12))
+                               *FrictionParams.value_range(field.name)))
     return specs
 
 

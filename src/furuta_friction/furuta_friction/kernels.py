@@ -18,8 +18,10 @@ from ._jit import njit
 # parameter vector layout: the field order of FrictionParams
 (F_C_POS, F_C_NEG, F_S_POS, F_S_NEG, V_S, SIGMA_0, SIGMA_1, V_D, DELTA_D, F_V_POS, F_V_NEG,
  DAHL_F_C, DAHL_SIGMA_0, DAHL_EXPONENT, DAHL_F_V, THRES_COUL_VEL, THRES_COUL_CONT,
- COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2, POS_AMPLITUDE, POS_HARMONIC, POS_PHASE) = range(24)
-N_PARAMS = 24
+ COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2, POS_AMPLITUDE, POS_HARMONIC, POS_PHASE,
+ BUMP_AMPLITUDE, BUMP_CENTRE, BUMP_WIDTH, DRAG_NM_S2, RIPPLE_NM, RIPPLE_HARMONIC,
+ RIPPLE_PHASE) = range(31)
+N_PARAMS = 31
 
 # model codes: the index in furuta_friction.estimators.MODEL_NAMES
 (NONE, COULOMB, COULOMB_STICTION, COULOMB_STRIBECK, COULOMB_VISCOUS, COULOMB_REGULARIZED, DAHL,
@@ -177,11 +179,41 @@ def observer_injection(code: int, v: float, position_error: float, velocity_erro
 
 
 @njit
+def raised_cosine_bump(phi: float, center: float, width: float) -> float:
+    """``½ (1 + cos(2π (φ − c)/w))`` for ``|φ − c| < w/2``, else 0: a local bump of span w [-]."""
+    d = phi - center
+    if abs(d) >= 0.5 * width:
+        return 0.0
+    return 0.5 * (1.0 + math.cos(2.0 * math.pi * d / width))
+
+
+@njit
 def position_scale(phi: float, pv: np.ndarray) -> float:
-    """1 + a cos(n φ + ψ): the estimate's scale for position-dependent friction (4.2.1) [-]."""
-    if pv[POS_AMPLITUDE] == 0.0:
-        return 1.0
-    return 1.0 + pv[POS_AMPLITUDE] * math.cos(pv[POS_HARMONIC] * phi + pv[POS_PHASE])
+    """``(1 + a cos(n φ + ψ)) (1 + a_b b(φ))``: the estimate's scale for friction that varies with φ.
+
+    Section 4.2.1: friction varies with the arm's position, as a harmonic and as a local spot b
+    of :func:`raised_cosine_bump` [-]; the simulated plant's effects are the same laws.
+    """
+    scale = 1.0
+    if pv[POS_AMPLITUDE] != 0.0:
+        scale = 1.0 + pv[POS_AMPLITUDE] * math.cos(pv[POS_HARMONIC] * phi + pv[POS_PHASE])
+    if pv[BUMP_AMPLITUDE] != 0.0:
+        scale *= 1.0 + pv[BUMP_AMPLITUDE] * raised_cosine_bump(phi, pv[BUMP_CENTRE], pv[BUMP_WIDTH])
+    return scale
+
+
+@njit
+def extended_estimate(friction_nm: float, phi: float, v: float, pv: np.ndarray) -> float:
+    """The torque to compensate [Nm]: a model's F_F with the arm effects the residual search adds.
+
+    ``F_F (1 + a cos(n φ + ψ)) (1 + a_b b(φ)) + c_d v |v| − A_r sin(n_r φ + ψ_r)``: friction
+    that varies with φ (section 4.2.1), quadratic drag of the arm, and a torque ripple (cogging)
+    that pushes the arm, which the compensation takes away. All terms are 0 by default.
+    """
+    out = friction_nm * position_scale(phi, pv) + pv[DRAG_NM_S2] * v * abs(v)
+    if pv[RIPPLE_NM] != 0.0:
+        out -= pv[RIPPLE_NM] * math.sin(pv[RIPPLE_HARMONIC] * phi + pv[RIPPLE_PHASE])
+    return out
 
 
 @njit

@@ -65,6 +65,15 @@ class FrictionParams:
         Position-dependent friction (section 4.2.1: friction varies with φ): every model's
         estimate is scaled by 1 + a cos(n φ + ψ) [-, 1/rev, rad]; a = 0 (default) is off. The
         simulated plant's ``effects.position_friction_amplitude`` et al. are the same law.
+    bump_amplitude, bump_centre, bump_width : float
+        A local friction spot: the estimate is also scaled by 1 + a_b b(φ), b a raised cosine
+        over centre ± width/2 [-, rad, rad] (kernels.raised_cosine_bump; the plant's
+        ``effects.friction_bump_*``); a_b = 0 (default) is off, a_b > -1.
+    drag_nm_s2 : float
+        Quadratic (aerodynamic) drag of the arm c_d v|v| added to the estimate [Nm s²/rad²].
+    ripple_nm, ripple_harmonic, ripple_phase : float
+        A torque ripple (cogging) A sin(n φ + ψ) that pushes the arm [Nm, 1/rev, rad] (the plant's
+        ``effects.ripple_*``): the estimate subtracts it, so the compensation cancels it.
     rho_obs2, rho2_obs2 : float
         Design constants ρ [-] and ρ2 [s] of friction observer 2, eq. 5.3.
     """
@@ -93,14 +102,22 @@ class FrictionParams:
     pos_amplitude: float = 0.0
     pos_harmonic: float = 1.0
     pos_phase: float = 0.0
+    bump_amplitude: float = 0.0
+    bump_centre: float = 0.0
+    bump_width: float = 0.5
+    drag_nm_s2: float = 0.0
+    ripple_nm: float = 0.0
+    ripple_harmonic: float = 1.0
+    ripple_phase: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse any value the models cannot use, naming the field."""
         require_finite_numbers(self, FrictionParameterError)
         positive = ('v_s', 'sigma_0', 'v_d', 'delta_d', 'dahl_F_c', 'dahl_sigma_0',
-                    'dahl_exponent', 'coulomb_reg_vel', 'rho_obs1', 'rho_obs2')
+                    'dahl_exponent', 'coulomb_reg_vel', 'rho_obs1', 'rho_obs2', 'bump_width')
         non_negative = ('F_c_pos', 'F_c_neg', 'sigma_1', 'F_v_pos', 'F_v_neg', 'dahl_F_v',
-                        'thres_coul_vel', 'thres_coul_cont', 'rho2_obs2')
+                        'thres_coul_vel', 'thres_coul_cont', 'rho2_obs2', 'drag_nm_s2',
+                        'ripple_nm', 'ripple_harmonic')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise FrictionParameterError(name, getattr(self, name), 'must be > 0')
@@ -111,6 +128,9 @@ class FrictionParams:
             raise FrictionParameterError('pos_amplitude', self.pos_amplitude, 'must be in [0, 1)')
         if self.pos_harmonic < 0.0:
             raise FrictionParameterError('pos_harmonic', self.pos_harmonic, 'must be >= 0')
+        if self.bump_amplitude <= -1.0:
+            raise FrictionParameterError('bump_amplitude', self.bump_amplitude,
+                                         'must be > -1 (friction cannot reverse)')
         for side in ('pos', 'neg'):
             f_s, f_c = getattr(self, f'F_s_{side}'), getattr(self, f'F_c_{side}')
             if f_s < f_c:
@@ -121,6 +141,11 @@ class FrictionParams:
         vector = np.array([getattr(self, f.name) for f in dataclasses.fields(self)], dtype=float)
         vector.flags.writeable = False
         object.__setattr__(self, '_vector', vector)
+
+    @classmethod
+    def value_range(cls, name: str) -> tuple[float, float]:
+        """The range a parameter's declaration gives (``__post_init__`` checks the rest) [lo, hi]."""
+        return SIGNED_RANGES.get(name, (0.0, 1e12))
 
     @property
     def vector(self) -> np.ndarray:
@@ -152,6 +177,11 @@ class FrictionParams:
         """Copy with F_c and F_s of both directions multiplied by ``factor`` (section 6.1.1)."""
         return self.replace(F_c_pos=self.F_c_pos * factor, F_c_neg=self.F_c_neg * factor,
                             F_s_pos=self.F_s_pos * factor, F_s_neg=self.F_s_neg * factor)
+
+
+#: the parameters that may be negative, with the range a ROS declaration gives them
+SIGNED_RANGES = {'bump_amplitude': (-1.0, 1e12), 'bump_centre': (-1e3, 1e3),
+                 'ripple_phase': (-1e3, 1e3), 'pos_phase': (-1e3, 1e3)}
 
 
 def symmetric(F_c: float, F_s: float, v_s: float, sigma_0: float, sigma_1: float,

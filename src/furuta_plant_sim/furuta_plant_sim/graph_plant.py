@@ -5,6 +5,9 @@ detached), the command it was last given and the period's accounting:
 
 * a command is held over the period, clamped to ±u_max/k_u; one older than
   ``watchdog_periods`` periods, or not finite, is replaced by zero;
+* the drive's effects (``effects.actuator_delay`` [periods], ``actuator_lag``,
+  ``motor_gain_error``) act on the held command, as the fast runner's; the torque reported as
+  applied is the command the drive was given, which is all a bridge knows;
 * the state it reports is quantised as the fast runner's (``quantization`` [rad]);
 * per stamp it measures the state→command latency, the tick interval and the missed periods.
 
@@ -13,6 +16,7 @@ The plant_sim node turns these into messages and timers.
 
 from __future__ import annotations
 
+import collections
 import math
 import pathlib
 import time
@@ -58,6 +62,11 @@ class GraphPlant:
             self.plant = FurutaPlant(s['plant'], s['friction'], s['effects'],
                                      x0=tuple(s['initial_state']))
         self.limit = s['plant'].torque_limit
+        e = s['effects']
+        self._delay_line = collections.deque([0.0] * (e.actuator_delay + 1), maxlen=e.actuator_delay + 1)
+        self._lag_alpha = math.exp(-self.period / e.actuator_lag) if e.actuator_lag > 0 else 0.0
+        self._lagged = 0.0
+        self._drive_gain = 1.0 + e.motor_gain_error
         self.lockstep = s['clock_mode'] == 'lockstep'
         self.command = (0.0, -1)      # (torque, stamp of the state it answers)
         self.command_age = 0
@@ -114,8 +123,10 @@ class GraphPlant:
         return round(self.plant.t * 1e9) if self.lockstep else clock_ns
 
     def advance(self, torque_nm: float, clock_ns: int) -> None:
-        """One period under ``torque_nm``; the new state is stamped per :meth:`stamp_ns`."""
-        self.plant.advance(torque_nm, self.period)
+        """One period under ``torque_nm`` through the drive; the new state is stamped per :meth:`stamp_ns`."""
+        self._delay_line.appendleft(torque_nm)
+        self._lagged = self._lag_alpha * self._lagged + (1.0 - self._lag_alpha) * self._delay_line[-1]
+        self.plant.advance(self._drive_gain * self._lagged, self.period)
         if self.lockstep:
             self.periods += 1
         if len(self._sent) > 64:  # unanswered stamps: keep the table small

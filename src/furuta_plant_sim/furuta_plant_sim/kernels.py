@@ -34,8 +34,8 @@ N_PLANT_STATE = 7
 # plant-effects vector layout (furuta_bench.sim.scenario.PlantEffects.vector)
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
  RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
- BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG) = range(18)
-N_EFFECTS = 18
+ BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG, BACK_EMF_DAMPING) = range(19)
+N_EFFECTS = 19
 
 
 @njit
@@ -62,38 +62,30 @@ def quantize(x: float, q: float) -> float:
 
 
 @njit
-def raised_cosine_bump(phi: float, center: float, width: float) -> float:
-    """``½ (1 + cos(2π (φ − c)/w))`` for ``|φ − c| < w/2``, else 0: a local bump of span w [-]."""
-    d = phi - center
-    if abs(d) >= 0.5 * width:
-        return 0.0
-    return 0.5 * (1.0 + math.cos(2.0 * math.pi * d / width))
-
-
-@njit
 def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
     """Multiplier of the plant's arm friction: position terms times slow drift (unmodelled effects).
 
     ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t)``: section 4.2.1 (friction varies with φ, as a
-    harmonic and as a local spot b of :func:`raised_cosine_bump`) and section 3.2.1 (friction
-    changes with operation time).
+    harmonic and as a local spot b of :func:`furuta_friction.kernels.raised_cosine_bump`) and
+    section 3.2.1 (friction changes with operation time).
     """
     scale = 1.0 + ev[DRIFT_RATE] * t
     if ev[POS_AMPLITUDE] != 0.0:
         scale *= 1.0 + ev[POS_AMPLITUDE] * math.cos(ev[POS_HARMONIC] * phi + ev[POS_PHASE])
     if ev[BUMP_AMPLITUDE] != 0.0:
-        scale *= 1.0 + ev[BUMP_AMPLITUDE] * raised_cosine_bump(phi, ev[BUMP_CENTER], ev[BUMP_WIDTH])
+        scale *= 1.0 + ev[BUMP_AMPLITUDE] * fk.raised_cosine_bump(phi, ev[BUMP_CENTER], ev[BUMP_WIDTH])
     return scale
 
 
 @njit
 def arm_extra_torque(phi: float, phi_dot: float, ev: np.ndarray) -> float:
-    """Torques on the arm besides motor and friction [Nm]: ripple and aerodynamic drag.
+    """Torques on the arm besides motor and friction [Nm]: ripple, aerodynamic drag, back-EMF.
 
-    ``A_r sin(n_r φ + ψ_r) − c_d φ̇ |φ̇|``: cogging / torque ripple of the motor (the arm
-    simulator's convention) and quadratic drag of the arm moving through air.
+    ``A_r sin(n_r φ + ψ_r) − c_d φ̇ |φ̇| − b_emf φ̇``: cogging / torque ripple of the motor (the
+    arm simulator's convention), quadratic drag of the arm moving through air, and the back-EMF
+    of a voltage-driven motor (plant.PlantEffects.motor_resistance_ohm et al.).
     """
-    extra = -ev[QUADRATIC_DRAG] * phi_dot * abs(phi_dot)
+    extra = -ev[QUADRATIC_DRAG] * phi_dot * abs(phi_dot) - ev[BACK_EMF_DAMPING] * phi_dot
     if ev[RIPPLE_AMPLITUDE] != 0.0:
         extra += ev[RIPPLE_AMPLITUDE] * math.sin(ev[RIPPLE_HARMONIC] * phi + ev[RIPPLE_PHASE])
     return extra

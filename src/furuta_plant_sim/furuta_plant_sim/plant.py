@@ -62,13 +62,19 @@ class PlantEffects:
         ψ_r [rad].
     friction_bump_amplitude : float
         a_b in ``(1 + a_b b(φ))`` scaling the arm friction over a span of φ: a local friction spot
-        [-]; b is a raised cosine (kernels.raised_cosine_bump).
+        [-]; b is a raised cosine (furuta_friction.kernels.raised_cosine_bump).
     friction_bump_center : float
         Centre c of the spot [rad].
     friction_bump_width : float
         Full span w of the spot [rad]; b is zero outside c ± w/2.
     quadratic_drag : float
         c_d of an aerodynamic drag ``−c_d φ̇ |φ̇|`` on the arm [Nm s²/rad²].
+    motor_resistance_ohm, motor_torque_constant, motor_emf_constant : float
+        A voltage-driven motor (the QUBE-Servo's): R_m [Ω], k_t [Nm/A], k_m [V s/rad]; 0 (default)
+        is a torque-driven one. The drive turns the commanded torque u into the voltage
+        ``V = R_m u / k_t`` and the motor gives ``k_t (V − k_m φ̇) / R_m = u − (k_t k_m / R_m) φ̇``:
+        the back-EMF brakes the arm as a viscous friction of k_t k_m / R_m [Nm s/rad], which no
+        model of the arm's friction is told about (QUBE-Servo 2: 8.4 Ω, 0.042, 0.042: 2.1e-4).
     """
 
     position_friction_amplitude: float = 0.0
@@ -92,6 +98,9 @@ class PlantEffects:
     friction_bump_center: float = 0.0
     friction_bump_width: float = 0.5
     quadratic_drag: float = 0.0
+    motor_resistance_ohm: float = 0.0
+    motor_torque_constant: float = 0.0
+    motor_emf_constant: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -102,7 +111,8 @@ class PlantEffects:
             raise PlantParameterError('actuator_delay', delay, 'must be a finite number')
         require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
-                     'resonance_damping', 'quadratic_drag'):
+                     'resonance_damping', 'quadratic_drag', 'motor_resistance_ohm',
+                     'motor_torque_constant', 'motor_emf_constant'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
         for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width'):
@@ -115,6 +125,12 @@ class PlantEffects:
         if self.position_friction_amplitude <= -1 or self.position_friction_amplitude >= 1:
             raise PlantParameterError('position_friction_amplitude',
                                       self.position_friction_amplitude, 'must be in (-1, 1)')
+        motor = ('motor_resistance_ohm', 'motor_torque_constant', 'motor_emf_constant')
+        if any(getattr(self, n) for n in motor):
+            for name in motor:
+                if getattr(self, name) <= 0:
+                    raise PlantParameterError(name, getattr(self, name), 'must be > 0 for a '
+                                              'voltage-driven motor (all three, or none)')
         if self.friction_bump_amplitude <= -1:
             raise PlantParameterError('friction_bump_amplitude', self.friction_bump_amplitude,
                                       'must be > -1 (friction cannot reverse)')
@@ -134,7 +150,14 @@ class PlantEffects:
             2.0 * math.pi * self.resonance_frequency, self.resonance_damping, self.resonance_gain,
             1.0 if self.arm_friction else 0.0, self.ripple_amplitude, self.ripple_harmonic,
             self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
-            self.friction_bump_width, self.quadratic_drag])
+            self.friction_bump_width, self.quadratic_drag, self.back_emf_damping])
+
+    @property
+    def back_emf_damping(self) -> float:
+        """k_t k_m / R_m of a voltage-driven motor [Nm s/rad]; 0 for a torque-driven one."""
+        if self.motor_resistance_ohm == 0.0:
+            return 0.0
+        return self.motor_torque_constant * self.motor_emf_constant / self.motor_resistance_ohm
 
 
 class FurutaPlant:

@@ -10,7 +10,6 @@ so structure that no effect explains can be seen.
 from __future__ import annotations
 
 import json
-import math
 import pathlib
 
 import numpy as np
@@ -113,40 +112,3 @@ def plot_furuta(report: dict, out_dir: str) -> list[str]:
     plt.close(fig)
     (out / 'report.json').write_text(json.dumps(furuta_json(report), indent=1, default=float))
     return [str(out / 'furuta_residual.png'), str(out / 'report.json')]
-
-
-def extended_model(report: dict, model: dict | None) -> dict:
-    """The effects found, as friction-estimator parameters and arm-simulator effects."""
-    from furuta_friction.params import FrictionParams
-    friction = (model or {}).get('friction') or FrictionParams()
-    estimator: dict = {}
-    arm_effects: dict = {}
-    not_mapped = []
-    for e in report['added']:
-        ph = e['physical']
-        name = e['effect']
-        if name == 'position_friction':
-            a, psi = ph['friction_harmonic'], ph['friction_phase_rad']
-            estimator.update(pos_amplitude=float(abs(a)), pos_harmonic=float(ph['friction_per_rev']),
-                             pos_phase=float((psi + (math.pi if a < 0 else 0.0)) % (2 * math.pi)))
-            arm_effects.update(friction_harmonic=float(a), friction_per_rev=float(ph['friction_per_rev']),
-                               friction_phase_rad=float(psi))
-        elif name == 'position_spring':
-            arm_effects.update(spring_nm_per_rad=ph['spring_nm_per_rad'],
-                               spring_zero_rad=ph['spring_zero_rad'])
-        elif name == 'constant_offset':
-            arm_effects['offset_nm'] = ph['offset_nm']
-        elif name == 'torque_ripple':
-            arm_effects.update(ripple_nm=ph['ripple_nm'], ripple_per_rev=ph['ripple_per_rev'],
-                               ripple_phase_rad=ph['ripple_phase_rad'])
-        elif name == 'motor_gain_error':
-            arm_effects['gain_error'] = ph['gain_error']
-        elif name == 'input_lag':
-            arm_effects['lag_s'] = ph['lag_s']
-        elif name == 'friction_drift':
-            arm_effects['drift_per_s'] = ph['drift_per_s']
-        else:
-            not_mapped.append(name)
-    params = friction.replace(**estimator) if estimator else friction
-    return {'friction_estimator': {'ros__parameters': {'model': 'lugre_freidovich', **params.as_dict()}},
-            'arm_effects': arm_effects, 'not_representable': not_mapped}

@@ -388,6 +388,14 @@ def _register_weak_forms() -> None:
         weak=lambda s, p: (('dF_c_pos', 'dF_c_neg', 'dF_v_pos', 'dF_v_neg'), _level_columns(s.signals)),
         physical=lambda c, p, m: {'dF_c_pos': float(c[0]), 'dF_c_neg': float(c[1]),
                                   'dF_v_pos': float(c[2]), 'dF_v_neg': float(c[3])}))
+    # viscous friction beyond the model's, one coefficient for both directions: what the back-EMF
+    # of a voltage-driven motor adds, or a viscous level the model has wrong (friction_level
+    # fits it too, with four parameters where one does)
+    rs.register(rs.Effect(
+        'viscous_friction', "viscous friction beyond the model's (or a motor's back-EMF), b φ̇",
+        lambda s, p: ((), np.zeros((len(s), 0))), applies=lambda k: False,
+        weak=lambda s, p: (('viscous',), s.signals['vel_c'][:, None]),
+        physical=lambda c, p, m: {'viscous_nm_s_per_rad': float(c[0])}))
     rs.register(rs.Effect(
         'quadratic_drag', 'aerodynamic drag of the arm, c φ̇ |φ̇|',
         lambda s, p: (('drag',), (s.signals['vel'] * np.abs(s.signals['vel']))[:, None]),

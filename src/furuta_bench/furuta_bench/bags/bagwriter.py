@@ -64,6 +64,7 @@ class SegmentedBagWriter:
         self._segment_count = 0
         self._segment_opened = 0.0
         self._segment_messages = 0
+        self._closing: pathlib.Path | None = None  # a segment closed but not yet listed
         self._meta: dict = {}
         self.closed = False
         self._write_metadata('open')
@@ -111,6 +112,8 @@ class SegmentedBagWriter:
         """Commit what is pending and mark the bag closed."""
         if self.closed:
             return
+        if self._closing is not None:  # a commit was interrupted (SIGINT in a callback): finish it
+            self._list_segment()
         if self._writer is not None and self._segment_messages:
             self._close_segment()
         elif self._writer is not None:
@@ -147,14 +150,30 @@ class SegmentedBagWriter:
     def _close_segment(self) -> None:
         self._writer.close()
         self._writer = None
-        seg_meta = yaml.safe_load((self._segment_dir / 'metadata.yaml').read_text())
-        seg = seg_meta['rosbag2_bagfile_information']
-        src = self._segment_dir / seg['relative_file_paths'][0]
+        self._closing = self._segment_dir
+        self._list_segment()
+
+    def _list_segment(self) -> None:
+        """Move the closed segment's file into the bag and list it; safe to call again if interrupted.
+
+        A SIGINT reaches the recorder as KeyboardInterrupt wherever its callback is, also here:
+        :meth:`close` then calls this again, and each step checks what is already done.
+        """
+        seg_dir = self._closing
+        meta_path = seg_dir / 'metadata.yaml'
+        if meta_path.exists():
+            seg = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
+            (seg_dir / 'segment.yaml').write_text(yaml.safe_dump(seg))
+            meta_path.unlink()
+        seg = yaml.safe_load((seg_dir / 'segment.yaml').read_text())
+        src = seg_dir / seg['relative_file_paths'][0]
         dst = self.path / f'{self.path.name}_{self._segment_count}{SUFFIX[self.storage]}'
-        os.replace(src, dst)
-        shutil.rmtree(self._segment_dir)
+        if src.exists():
+            os.replace(src, dst)
+        self._closing = None
         self._segment_count += 1
         self._merge(seg, dst.name)
+        shutil.rmtree(seg_dir, ignore_errors=True)
 
     def _merge(self, seg: dict, file_name: str) -> None:
         meta = self._meta

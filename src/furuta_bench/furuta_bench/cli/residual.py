@@ -34,8 +34,9 @@ import sys
 import numpy as np
 import yaml
 
+from furuta_bench.analysis.compensation import extended_model, parameters_file_text
 from furuta_bench.analysis.dataio import DataError, load_run, parse_mapping, parse_values
-from furuta_bench.analysis.residual_report import extended_model, format_report
+from furuta_bench.analysis.residual_report import format_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -150,10 +151,8 @@ def format_free(f: dict) -> str:
 
 
 def write_model_out(path: str, report: dict, model: dict | None) -> None:
-    """``--model-out``: the extended model as a parameters YAML."""
-    pathlib.Path(path).write_text(
-        '# Extended by `furuta residual`: friction estimator parameters and arm effects.\n'
-        + yaml.safe_dump(extended_model(report, model), sort_keys=False))
+    """``--model-out``: the extended model as a ROS 2 parameters file."""
+    pathlib.Path(path).write_text(parameters_file_text(extended_model(report, model)))
     print(f'furuta residual: extended model in {path}', file=sys.stderr)
 
 

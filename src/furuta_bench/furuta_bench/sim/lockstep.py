@@ -8,8 +8,8 @@ Per control period T, in this order (the node graph's order too):
 2. observer: the high-gain estimate at t_k;
 3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
 4. friction estimator: F_F at t_k, state advanced;
-5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), clamp to ±u_max/k_u: the
-   arm_torque command;
+5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), drive correction (gain, lag),
+   clamp to ±u_max/k_u: the arm_torque command;
 6. observer update with this sample's angles and the controller torque without compensation;
 7. actuator (delay, lag, gain error) -> applied torque, held over the period (ZOH);
 8. plant integrated to t_{k+1} (kernels.plant_advance: integrating-factor RK4).
@@ -29,7 +29,8 @@ import math
 import numpy as np
 
 from furuta_bench.sim.scenario import Scenario
-from furuta_controller.filters import FirstOrderLowPass
+from furuta_controller import kernels as ck
+from furuta_controller.filters import DriveCompensation, FirstOrderLowPass, drive_lead
 from furuta_controller.kernels import high_gain_observer_advance
 from furuta_controller.lq import design_lq
 from furuta_controller.metrics import error_matrix
@@ -155,9 +156,14 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
-                  difference: bool, out: np.ndarray, out_state: np.ndarray) -> None:
-    """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4)."""
+                  difference: bool, drive: np.ndarray, out: np.ndarray,
+                  out_state: np.ndarray) -> None:
+    """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4).
+
+    ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead).
+    """
     work = np.zeros((6, y.shape[0]))
+    drive_state = np.zeros(2)
     est_state = np.zeros(fk.N_STATE)
     delay_line = np.zeros(delay + 1)
     filt_phi_dot = y[pk.PHI_DOT]
@@ -199,13 +205,14 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
             u_ctrl -= K[i] * (x_ctrl[i] - xref[k, i])
         # 4. friction estimate
         v_est = x_meas[1] if est_uses_measured else x_ctrl[1]
-        friction = fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
-                                     x_ctrl[1] - xref[k, 1], fv_est, T) \
-            * fk.position_scale(x_ctrl[0], fv_est)
+        friction = fk.extended_estimate(
+            fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
+                              x_ctrl[1] - xref[k, 1], fv_est, T), x_ctrl[0], v_est, fv_est)
         # 5. command
         u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
                                                                          + dither[k])
-        command = max(-torque_limit, min(torque_limit, u_filtered))
+        command = ck.drive_compensation_step(drive_state, u_filtered, drive[0], drive[1], drive[2])
+        command = max(-torque_limit, min(torque_limit, command))
         # record before the states move on
         for i in range(4):
             out_state[k, 0, i] = y[i]
@@ -240,6 +247,11 @@ def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray) -> Tape:
                 plant_friction=out[:, 6], substeps=out[:, 7].astype(int), scenario=scenario)
 
 
+def _drive_vector(s: Scenario) -> np.ndarray:
+    ratio, alpha = drive_lead(s.controller.drive_lag_s, s.sample_time)
+    return np.array([alpha, ratio, s.controller.drive_gain])
+
+
 def _simulate_compiled(s: Scenario) -> Tape:
     n, T = s.n_samples, s.sample_time
     y = np.zeros(pk.N_PLANT_STATE)
@@ -256,8 +268,8 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   model_code(s.estimator.model), np.array(s.estimator.params.vector),
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
-                  reference_table(s), dither_table(s), s.sensor.velocity == 'difference', out,
-                  states)
+                  reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
+                  _drive_vector(s), out, states)
     return _tape(s, out, states)
 
 
@@ -277,6 +289,7 @@ def _simulate_python(s: Scenario) -> Tape:
     command_filter = FirstOrderLowPass(s.controller.filter_hz, T) if s.controller.filter_hz > 0 \
         else None
     lag = FirstOrderLowPass(_lag_cutoff_hz(s), T) if s.effects.actuator_lag > 0 else None
+    drive = DriveCompensation(s.controller.drive_gain, s.controller.drive_lag_s, T)
     delay_line = collections.deque([0.0] * (s.effects.actuator_delay + 1),
                                    maxlen=s.effects.actuator_delay + 1)
     noise, xref = noise_table(s), reference_table(s)
@@ -311,7 +324,7 @@ def _simulate_python(s: Scenario) -> Tape:
                                   velocity_error=x_ctrl[1] - xref[k, 1], position=x_ctrl[0])
         u = u_ctrl + friction + dither[k]
         u = command_filter.step(u) if command_filter else u
-        command = max(-s.plant.torque_limit, min(s.plant.torque_limit, u))
+        command = max(-s.plant.torque_limit, min(s.plant.torque_limit, drive.step(u)))
         states[k] = (plant.state, x_meas, x_hat, xref[k])
         observer.update(x_meas[0], x_meas[2], u_ctrl)
         delay_line.appendleft(command)

@@ -160,6 +160,10 @@ class ControllerSpec:
         loop excited for identification (chapter 4) without changing the reference.
     dither_period : float
         Clock of the dither: each level is held this long [s].
+    drive_gain, drive_lag_s : float
+        The drive as the loop believes it to be: its gain g [-] and first-order lag τ [s]; the
+        command is corrected by ``(1 + τ s/(1 + τ s/4)) / g`` after the low-pass
+        (furuta_controller.filters.DriveCompensation). 1 and 0 (default) are no correction.
     """
 
     kind: str = 'discrete'
@@ -171,6 +175,8 @@ class ControllerSpec:
     swing_up: bool = False
     dither_amplitude: float = 0.0
     dither_period: float = 0.01
+    drive_gain: float = 1.0
+    drive_lag_s: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate and resolve ``observed``."""
@@ -181,6 +187,8 @@ class ControllerSpec:
         _finite('controller.filter_hz', self.filter_hz, non_negative=True)
         _finite('controller.dither_amplitude', self.dither_amplitude, non_negative=True)
         _finite('controller.dither_period', self.dither_period, positive=True)
+        _finite('controller.drive_gain', self.drive_gain, positive=True)
+        _finite('controller.drive_lag_s', self.drive_lag_s, non_negative=True)
         if self.feedback not in ('state', 'observer'):
             raise ScenarioError('controller.feedback', self.feedback, "must be 'state' or 'observer'")
         if self.observed is not None:
