@@ -147,11 +147,14 @@ def test_sensor_quantization_and_seeded_noise() -> None:
     assert not np.array_equal(a.measured_state[:, 1], c.measured_state[:, 1])
 
 
-def test_swing_up_runs_on_the_python_backend() -> None:
-    """A swing-up scenario picks the Python backend and refuses the compiled one by name."""
-    s = Scenario(duration=4.0, initial_state=(0.0, 0.0, np.pi, 0.0)).with_changes(
-        **{'controller.swing_up': True, 'effects.arm_friction': False})
-    with pytest.raises(ValueError, match="backend = 'compiled'"):
-        simulate(scenario=s, backend='compiled')
-    tape = simulate(scenario=s)
-    assert abs(np.arctan2(np.sin(tape.true_state[-1, 2]), np.cos(tape.true_state[-1, 2]))) < 0.1
+@pytest.mark.parametrize('model', ['none', 'lugre_observer_freidovich'])
+def test_swing_up_compiled_equals_the_object_loop(model: str) -> None:
+    """The swing-up from rest (excitation, energy law, catch, LQ) steps alike in both backends."""
+    s = Scenario(duration=7.0, initial_state=(0.0, 0.0, np.pi, 0.0)).with_changes(
+        **{'controller.swing_up': True, 'estimator.model': model,
+           'sensor.noise_std': (1e-4, 5e-3, 1e-4, 5e-3), 'sensor.quantization': 1e-3})
+    a, b = simulate(scenario=s, backend='compiled'), simulate(scenario=s, backend='python')
+    for field in FIELDS:
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-9,
+                                   err_msg=field)
+    assert abs(np.arctan2(np.sin(a.true_state[-1, 2]), np.cos(a.true_state[-1, 2]))) < 0.1

@@ -79,6 +79,11 @@ class StampedControlLoop:
         self._filter: FirstOrderLowPass | None = None
         self._drive: DriveCompensation | None = None
 
+    @property
+    def phase(self) -> str:
+        """The law's phase: 'excite', 'pump' or 'balance' in swing-up mode, else 'balance'."""
+        return self._law.phase if isinstance(self._law, SwingUpController) else 'balance'
+
     def on_state(self, s: ControllerSettings, ns: int, x: tuple, key: str) -> float | None:
         """A measured or estimated state (``key``) stamped ``ns``; the torque if the sample is complete."""
         self._states[key][ns] = x

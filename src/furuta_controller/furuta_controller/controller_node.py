@@ -11,7 +11,8 @@ stamp. Reference from /furuta/reference (zero if none).
 Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has
 run (100 states), latches a fault:
 the output is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches
-a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz.
+a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz, with the law's
+``phase``: excite, pump or balance (balance without ``swing_up``).
 """
 
 from __future__ import annotations
@@ -137,7 +138,8 @@ class ControllerNode(Node):
 
     def _publish_status(self) -> None:
         faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
-        self._status.publish(faults, {'fault_latched': str(self.latch.active).lower()})
+        self._status.publish(faults, {'fault_latched': str(self.latch.active).lower(),
+                                      'phase': self.loop.phase})
 
 
 def main(args: list[str] | None = None) -> None:

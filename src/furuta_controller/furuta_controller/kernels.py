@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from furuta_friction._jit import njit
@@ -47,3 +49,86 @@ def drive_compensation_step(state: np.ndarray, u: float, alpha: float, ratio: fl
     """
     state[0] = alpha * state[0] + (1.0 - alpha) * u
     return (u + ratio * (u - state[0])) / gain
+
+
+# swing-up parameter vector layout (swingup.SwingUpParams.vector) and phases
+(SW_K_LYA, SW_ENERGY_TARGET, SW_K_PROP, SW_PHI_DEAD, SW_EXCITE_TORQUE, SW_EXCITE_ENERGY,
+ SW_EXCITE_SPEED, SW_CATCH, SW_RELEASE) = range(9)
+N_SWING = 9
+PHASE_EXCITE, PHASE_PUMP, PHASE_BALANCE = 0, 1, 2
+PHASE_NAMES = ('excite', 'pump', 'balance')
+# swing-up state layout: phase, sign of the excitation
+SW_PHASE, SW_SIGN = 0, 1
+
+
+@njit
+def wrapped(theta: float) -> float:
+    """θ in (−π, π] [rad]; 0 upright."""
+    return math.atan2(math.sin(theta), math.cos(theta))
+
+
+@njit
+def swing_energy(theta: float, theta_dot: float, dv: np.ndarray) -> float:
+    """E of eq. 3.1, ``½ C1 θ̇² + C2 g (1 + cos θ)`` [J]: 0 hanging at rest, 2 C2 g upright."""
+    return 0.5 * dv[pk.C1] * theta_dot * theta_dot + dv[pk.C2] * dv[pk.G] * (1.0 + math.cos(theta))
+
+
+@njit
+def reaction_compensation(x: np.ndarray, dv: np.ndarray) -> float:
+    """M_M,comp of eq. 3.3 [Nm]: the motor torque that makes φ̈ = 0 in eq. 2.25."""
+    C1, C2, R, g = dv[pk.C1], dv[pk.C2], dv[pk.R], dv[pk.G]
+    phi_dot, theta, theta_dot = x[1], x[2], x[3]
+    s, c = math.sin(theta), math.cos(theta)
+    return (2.0 * C1 * phi_dot * theta_dot * s * c + C2 * R * theta_dot ** 2 * s
+            - C2 * R * phi_dot ** 2 * s * c * c - g * C2 ** 2 / C1 * R * s * c)
+
+
+@njit
+def energy_law_torque(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray) -> float:
+    """M_comp + M_add + M_prop of eqs. 3.3, 3.6, 3.9 and 3.11 (section 3.1.3) [Nm]."""
+    C1, C2, C3, J, R = dv[pk.C1], dv[pk.C2], dv[pk.C3], dv[pk.J], dv[pk.R]
+    phi_dot, theta, theta_dot = x[1], x[2], x[3]
+    s, c = math.sin(theta), math.cos(theta)
+    det = C1 * (C1 * s * s + C3 + J) - (C2 * R * c) ** 2
+    cancel = -det / (C2 * R) * phi_dot ** 2 * s
+    pump = -sp[SW_K_LYA] * (swing_energy(theta, theta_dot, dv) - sp[SW_ENERGY_TARGET]) \
+        * theta_dot * c / det
+    return reaction_compensation(x, dv) + cancel + pump + arm_dead_zone(x[0], phi_ref, sp)
+
+
+@njit
+def arm_dead_zone(phi: float, phi_ref: float, sp: np.ndarray) -> float:
+    """M_prop of eq. 3.11 [Nm]: P control of the arm outside the dead zone ±φ_dead."""
+    error = phi_ref - phi
+    if error > sp[SW_PHI_DEAD]:
+        return sp[SW_K_PROP] * (error - sp[SW_PHI_DEAD])
+    if error < -sp[SW_PHI_DEAD]:
+        return sp[SW_K_PROP] * (error + sp[SW_PHI_DEAD])
+    return 0.0
+
+
+@njit
+def swing_up_step(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray,
+                  state: np.ndarray) -> float:
+    """The swing-up torque at state ``x`` [Nm], or NaN once caught (the caller's LQ takes over).
+
+    Phases (``state[SW_PHASE]``): *excite* while E < ``excite_energy`` E0: a bang-bang torque
+    ±``excite_torque``, above the arm's breakaway level, in the direction that pumps (the sign of
+    θ̇ cos θ, as the pump 3.9 for E < E0; held until |θ̇| exceeds ``excite_speed``, so that noise
+    cannot flip it and rest starts it), plus M_prop; *pump*: the energy law; *balance* inside
+    ``catch_angle``, back to swing-up outside ``release_angle``.
+    """
+    theta_up = wrapped(x[2])
+    if state[SW_PHASE] == PHASE_BALANCE:
+        if abs(theta_up) <= sp[SW_RELEASE]:
+            return math.nan
+    elif abs(theta_up) < sp[SW_CATCH]:
+        state[SW_PHASE] = PHASE_BALANCE
+        return math.nan
+    excite = swing_energy(x[2], x[3], dv) < sp[SW_EXCITE_ENERGY] * sp[SW_ENERGY_TARGET]
+    state[SW_PHASE] = PHASE_EXCITE if excite else PHASE_PUMP
+    if not excite:
+        return energy_law_torque(x, phi_ref, dv, sp)
+    if abs(x[3]) > sp[SW_EXCITE_SPEED]:
+        state[SW_SIGN] = 1.0 if x[3] * math.cos(x[2]) >= 0.0 else -1.0
+    return state[SW_SIGN] * sp[SW_EXCITE_TORQUE] + arm_dead_zone(x[0], phi_ref, sp)

@@ -146,7 +146,9 @@ class LugreFreidovich(FrictionEstimator):
 class LugreEuler(FrictionEstimator):
     """LuGre (eq. 3.12) discretised by forward Euler, kept to show why not to (section 3.1.4).
 
-    Unstable once ``σ0 |v|/g(v) · T > 2``.
+    Unstable once ``σ0 |v|/g(v) · T > 2`` (a swing-up reaches that): the state is left to diverge,
+    the estimate is held within twice the stiction level (0 once the state is no longer finite),
+    so that a loop using it stays bounded.
     """
 
     name = 'lugre_euler'

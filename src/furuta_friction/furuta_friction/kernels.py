@@ -242,8 +242,12 @@ def estimator_step(code: int, state: np.ndarray, v: float, u: float, position_er
         state[HAS_PREV] = 1.0
         return lugre_force(z, v, pv, 0.0)
     if code == LUGRE_EULER:
+        # the state is left to diverge where Euler does (that is what the model is kept to
+        # show); its output is held to twice the stiction level, so a loop using it stays bounded
         state[Z_NM] = lugre_euler_step(z, v, pv, dt)
-        return lugre_force(z, v, pv, 0.0)
+        bound = 2.0 * max(pv[F_S_POS], pv[F_S_NEG])
+        force = lugre_force(z, v, pv, 0.0)
+        return max(-bound, min(bound, force)) if math.isfinite(force) else 0.0
     k = observer_injection(code, v, position_error, velocity_error, pv)
     state[Z_NM] = lugre_exact_step(z, v, pv, dt, k)
     return lugre_force(z, v, pv, k)

@@ -494,6 +494,11 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
     reports = {}
     for kind, (fit, val) in rows.items():
         rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects, only=only)
+        refused = [e['effect'] for e in rep['added'] if _non_physical(e, friction)]
+        if refused:  # search again without them: what they took belongs to another family
+            rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects,
+                                  only=[n for n in (only or rs.REGISTRY) if n not in refused])
+        rep['refused_non_physical'] = refused
         rep['structure'] = remaining_structure(val, rep['residual_after'])
         rep['segments'] = val  # the held-out windows, for the plots (not in the JSON)
         reports[ROW_NAMES[kind]] = rep
@@ -502,6 +507,18 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
                    key=lambda e: -e['reduction'])
     return {'kind': 'furuta', 'unit': 'Nm', 'rows': reports, 'added': added,
             'base_friction': fitted, 'verdict': furuta_verdict(reports)}
+
+
+def _non_physical(effect: dict, friction: FrictionParams | None) -> bool:
+    """An effect sized as no plant is: viscous friction that leaves the total below zero.
+
+    In closed loop the command carries −K φ̇, so a gain error and a viscous term trade off; a
+    negative viscous friction beside a gain error is that trade, not a finding.
+    """
+    if effect['effect'] != 'viscous_friction':
+        return False
+    f = friction or TABLE_C2_FRICTION
+    return min(f.F_v_pos, f.F_v_neg) + effect['physical']['viscous_nm_s_per_rad'] < 0.0
 
 
 def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: FurutaParams,

@@ -58,10 +58,12 @@ def bench_on_graph(bag: str | pathlib.Path, *, cycles: list[str], scheme: str, d
                    repeats: int = 1, settle_s: float = 2.0, plant_params_file: str | pathlib.Path = '',
                    quantization_rad: float = 0.0, loop_params_file: str | pathlib.Path | None = None,
                    log_dir: str | pathlib.Path | None = None, env: dict[str, str] | None = None,
+                   node_params: dict[str, dict[str, str]] | None = None,
                    timeout_s: float | None = None) -> pathlib.Path:
     """Run ``cycles`` with ``scheme`` on the lockstep graph, record them into ``bag``; return it.
 
-    ``loop_params_file`` goes to friction_estimator and controller (``--params-file``).
+    ``loop_params_file`` goes to friction_estimator and controller (``--params-file``);
+    ``node_params`` adds ``-p`` values per executable (``{'controller': {'swing_up': 'true'}}``).
     ``timeout_s`` defaults to 20 s of wall time per simulated second plus a minute.
     """
     bag = pathlib.Path(bag)
@@ -71,23 +73,30 @@ def bench_on_graph(bag: str | pathlib.Path, *, cycles: list[str], scheme: str, d
     simulated = repeats * len(cycles) * (duration_s + settle_s)
     timeout_s = timeout_s or 20.0 * simulated + 60.0
     nodes = [
-        (['furuta_plant_sim', 'plant_sim'], {'clock_mode': 'lockstep', 'params_file':
-                                             str(plant_params_file), 'quantization': repr(quantization_rad)},
-         None),
+        (['furuta_plant_sim', 'plant_sim'], {'clock_mode': 'lockstep', 'quantization': repr(quantization_rad),
+                                             **({'params_file': str(plant_params_file)}
+                                                if plant_params_file else {})}, None),
         (['furuta_friction', 'friction_estimator'], {}, loop_params_file),
         (['furuta_controller', 'controller'], {'use_sim_time': 'true'}, loop_params_file),
     ]
-    procs = [_start([*exe, *_ros_args(p, f)], logs / f'{exe[1]}.log', env) for exe, p, f in nodes]
+    extra = node_params or {}
+    procs = [_start([*exe, *_ros_args({**p, **extra.get(exe[1], {})}, f)], logs / f'{exe[1]}.log', env)
+             for exe, p, f in nodes]
     try:
         bench = _start(['furuta_bench', 'bench', *_ros_args({
             'cycles': '[' + ','.join(cycles) + ']', 'schemes': f'[{scheme}]', 'repeats': str(int(repeats)),
             'duration_s': repr(float(duration_s)), 'settle_s': repr(float(settle_s)),
-            'record_bag': str(bag)}, None)], logs / 'bench.log', env)
+            'record_bag': str(bag), **extra.get('bench', {})}, None)], logs / 'bench.log', env)
         procs.append(bench)
-        try:
-            code = bench.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            code = None
+        code, deadline = None, time.monotonic() + timeout_s
+        while code is None and time.monotonic() < deadline:
+            try:
+                code = bench.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                dead = [exe[1] for (exe, _, _), proc in zip(nodes, procs, strict=False)
+                        if proc.poll() is not None]
+                if dead:  # a loop node that exits leaves the bench waiting for ever
+                    raise GraphRunError(f'{bag}: {", ".join(dead)} exited; node logs in {logs}')  from None
         if code != 0:
             raise GraphRunError(f'{bag}: the bench ' + ('did not finish in '
                                 f'{timeout_s:.0f} s' if code is None else f'exited with {code}')

@@ -16,8 +16,9 @@ Per control period T, in this order (the node graph's order too):
 
 Two backends step the same kernels: ``'compiled'`` runs the loop itself under numba; ``'python'``
 steps the core objects the nodes use (FurutaPlant, HighGainObserver, the estimator classes,
-LQDesign, FirstOrderLowPass, SwingUpController). They are tested equal; ``'auto'`` picks
-``'compiled'`` unless the scenario swings up (the swing-up law runs in Python only).
+LQDesign, FirstOrderLowPass, SwingUpController). They are tested equal; ``'auto'`` is
+``'compiled'``. During a swing-up the closed-loop observers (5.2, 5.3) get no tracking error:
+there is no reference to track until the catch, so they run as open-loop LuGre until then.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from furuta_controller.kernels import high_gain_observer_advance
 from furuta_controller.lq import design_lq
 from furuta_controller.metrics import error_matrix
 from furuta_controller.observer import HighGainObserver, high_gain_matrix
-from furuta_controller.swingup import SwingUpController
+from furuta_controller.swingup import SwingUpController, SwingUpParams
 from furuta_friction import kernels as fk
 from furuta_friction._jit import njit
 from furuta_friction.estimators import make_estimator, model_code
@@ -156,14 +157,16 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
-                  difference: bool, drive: np.ndarray, out: np.ndarray,
-                  out_state: np.ndarray) -> None:
+                  difference: bool, drive: np.ndarray, swing: bool, sp: np.ndarray,
+                  out: np.ndarray, out_state: np.ndarray) -> None:
     """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4).
 
-    ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead).
+    ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead);
+    ``swing`` runs the swing-up of ``sp`` (furuta_controller.swingup.SwingUpParams.vector).
     """
     work = np.zeros((6, y.shape[0]))
     drive_state = np.zeros(2)
+    swing_state = np.array([float(ck.PHASE_EXCITE), 1.0])
     est_state = np.zeros(fk.N_STATE)
     delay_line = np.zeros(delay + 1)
     filt_phi_dot = y[pk.PHI_DOT]
@@ -199,15 +202,22 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
             x_meas[1] = y[pk.PHI_DOT] + noise[k, 1]
             x_meas[3] = y[pk.THETA_DOT] + y[pk.Q_DOT] + noise[k, 3]
         # 2.-3. observer estimate and controller state, LQ
-        u_ctrl = 0.0
         for i in range(4):
             x_ctrl[i] = x_hat[i] if observed[i] else x_meas[i]
-            u_ctrl -= K[i] * (x_ctrl[i] - xref[k, i])
-        # 4. friction estimate
+        u_ctrl = ck.swing_up_step(x_ctrl, xref[k, 0], dv, sp, swing_state) if swing else math.nan
+        tracking = math.isnan(u_ctrl)
+        if tracking:  # LQ, on θ wrapped to upright
+            u_ctrl = 0.0
+            for i in range(4):
+                xi = ck.wrapped(x_ctrl[i]) if (i == 2 and swing) else x_ctrl[i]
+                u_ctrl -= K[i] * (xi - xref[k, i])
+        # 4. friction estimate (the closed-loop observers' error injection only while tracking)
         v_est = x_meas[1] if est_uses_measured else x_ctrl[1]
         friction = fk.extended_estimate(
-            fk.estimator_step(est_code, est_state, v_est, u_ctrl, x_ctrl[0] - xref[k, 0],
-                              x_ctrl[1] - xref[k, 1], fv_est, T), x_ctrl[0], v_est, fv_est)
+            fk.estimator_step(est_code, est_state, v_est, u_ctrl,
+                              x_ctrl[0] - xref[k, 0] if tracking else 0.0,
+                              x_ctrl[1] - xref[k, 1] if tracking else 0.0, fv_est, T),
+            x_ctrl[0], v_est, fv_est)
         # 5. command
         u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
                                                                          + dither[k])
@@ -269,7 +279,8 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
                   reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
-                  _drive_vector(s), out, states)
+                  _drive_vector(s), s.controller.swing_up, SwingUpParams().vector(s.plant), out,
+                  states)
     return _tape(s, out, states)
 
 
@@ -319,9 +330,12 @@ def _simulate_python(s: Scenario) -> Tape:
         x_hat = observer.estimate
         x_ctrl = np.where(observed, x_hat, x_meas)
         u_ctrl = controller.torque(x_ctrl, xref[k])
+        tracking = not s.controller.swing_up or controller.balancing
         v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
-        friction = estimator.step(v_est, control=u_ctrl, position_error=x_ctrl[0] - xref[k, 0],
-                                  velocity_error=x_ctrl[1] - xref[k, 1], position=x_ctrl[0])
+        friction = estimator.step(v_est, control=u_ctrl,
+                                  position_error=x_ctrl[0] - xref[k, 0] if tracking else 0.0,
+                                  velocity_error=x_ctrl[1] - xref[k, 1] if tracking else 0.0,
+                                  position=x_ctrl[0])
         u = u_ctrl + friction + dither[k]
         u = command_filter.step(u) if command_filter else u
         command = max(-s.plant.torque_limit, min(s.plant.torque_limit, drive.step(u)))
@@ -346,10 +360,8 @@ def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
         See the module docstring.
     """
     if backend == 'auto':
-        backend = 'python' if scenario.controller.swing_up else 'compiled'
+        backend = 'compiled'
     if backend == 'compiled':
-        if scenario.controller.swing_up:
-            raise ValueError("backend = 'compiled': the swing-up runs on the 'python' backend only")
         return _simulate_compiled(scenario)
     if backend == 'python':
         return _simulate_python(scenario)

@@ -1,0 +1,45 @@
+"""Swing-up from rest on the lockstep node graph: plant_sim hanging still, the controller's swing_up mode."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from furuta_bench.analysis.score import score_bag  # noqa: E402
+from furuta_bench.bags import bagio, bagread  # noqa: E402
+from furuta_bench.sim.graph_runs import bench_on_graph  # noqa: E402
+
+
+def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str],
+                                                         tmp_path: pathlib.Path) -> None:
+    """θ = π at rest, 2π/4096 encoders, lugre_freidovich: caught within 10 s, then held.
+
+    The bench settles 9 s (the swing-up stays outside the window), then a 4 s zero window; the
+    controller's status reports the phase it is in. The fast runner catches this case at 3.5 s.
+    """
+    bag = bench_on_graph(
+        tmp_path / 'swing', cycles=['zero'], scheme='lugre_freidovich', duration_s=4.0,
+        settle_s=9.0, quantization_rad=2 * math.pi / 4096, env=ros_env,
+        node_params={'plant_sim': {'initial_state': f'[0.0,0.0,{math.pi!r},0.0]'},
+                     'controller': {'swing_up': 'true'}})
+    b = bagread.read_bag(bag)
+    t, x = bagread.furuta_states(b.topics['/furuta/measured_state'])
+    theta = np.arctan2(np.sin(x[:, 2]), np.cos(x[:, 2]))
+    t = (t - t[0]) * 1e-9
+    assert abs(theta[0]) > 3.1  # it started hanging
+    outside = np.flatnonzero(np.abs(theta) >= 0.1)
+    assert t[outside[-1]] < 10.0, t[outside[-1]]  # caught within 10 s and held to the end
+    assert np.max(np.abs(x[:, 0])) < 2.0
+    (window,) = score_bag(bag)
+    assert window.cycle == 'zero' and window.Q11 < 0.05
+    store = bagio.typestore()
+    messages = [store.deserialize_cdr(raw, 'diagnostic_msgs/msg/DiagnosticArray')
+                for raw in b.topics['/furuta/status'].raw()]
+    phases = [kv.value for msg in messages for st in msg.status if 'controller' in st.name
+              for kv in st.values if kv.key == 'phase']
+    assert phases and phases[-1] == 'balance' and 'pump' in phases, phases[:5]
