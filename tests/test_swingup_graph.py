@@ -30,10 +30,11 @@ def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str]
     b = bagread.read_bag(bag)
     t, x = bagread.furuta_states(b.topics['/furuta/measured_state'])
     theta = np.arctan2(np.sin(x[:, 2]), np.cos(x[:, 2]))
-    t = (t - t[0]) * 1e-9
-    assert abs(theta[0]) > 3.1  # it started hanging
+    t = t * 1e-9  # lockstep stamps: simulated time since plant_sim started, hanging at rest
     outside = np.flatnonzero(np.abs(theta) >= 0.1)
-    assert t[outside[-1]] < 10.0, t[outside[-1]]  # caught within 10 s and held to the end
+    # the recorder may join after the first swings; what it saw: still swinging at 1 s, caught
+    # within 10 s and held to the end
+    assert 1.0 < t[outside[-1]] < 10.0, t[outside[-1]]
     assert np.max(np.abs(x[:, 0])) < 2.0
     (window,) = score_bag(bag)
     assert window.cycle == 'zero' and window.Q11 < 0.05

@@ -76,7 +76,8 @@ def bench_on_graph(bag: str | pathlib.Path, *, cycles: list[str], scheme: str, d
         (['furuta_plant_sim', 'plant_sim'], {'clock_mode': 'lockstep', 'quantization': repr(quantization_rad),
                                              **({'params_file': str(plant_params_file)}
                                                 if plant_params_file else {})}, None),
-        (['furuta_friction', 'friction_estimator'], {}, loop_params_file),
+        # the scheme from the start: the bench's switch to it is then no change mid-run
+        (['furuta_friction', 'friction_estimator'], {'model': scheme}, loop_params_file),
         (['furuta_controller', 'controller'], {'use_sim_time': 'true'}, loop_params_file),
     ]
     extra = node_params or {}
