@@ -20,7 +20,8 @@ def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str]
     """θ = π at rest, 2π/4096 encoders, lugre_freidovich: caught within 10 s, then held.
 
     The bench settles 9 s (the swing-up stays outside the window), then a 4 s zero window; the
-    controller's status reports the phase it is in. The fast runner catches this case at 3.5 s.
+    controller's status reports the phase it is in. The fast runner catches this case at 3.51 s,
+    the graph too (measured 3.51 s).
     """
     bag = bench_on_graph(
         tmp_path / 'swing', cycles=['zero'], scheme='lugre_freidovich', duration_s=4.0,
@@ -43,4 +44,6 @@ def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str]
                 for raw in b.topics['/furuta/status'].raw()]
     phases = [kv.value for msg in messages for st in msg.status if 'controller' in st.name
               for kv in st.values if kv.key == 'phase']
-    assert phases and phases[-1] == 'balance' and 'pump' in phases, phases[:5]
+    # the recorder may join /furuta/status after the catch: the phases before it are the cores'
+    # tests' (test_control_loop); here, that the node reports one, and balance at the end
+    assert phases and set(phases) <= {'excite', 'pump', 'balance'} and phases[-1] == 'balance'

@@ -55,3 +55,16 @@ def test_a_bad_q_diag_is_refused_naming_it() -> None:
     """Three weights for four states: the error names Q_diag and its value."""
     with pytest.raises(ValueError, match=r'Q_diag = \[1.0, 2.0, 3.0\]'):
         build_settings({**VALUES, 'Q_diag': [1.0, 2.0, 3.0]})
+
+
+def test_the_phase_follows_the_swing_up_law() -> None:
+    """Hanging at rest: excite (with the excitation level as torque); near upright: balance."""
+    s = build_settings({**VALUES, 'swing_up': True, 'use_friction': False})
+    loop = StampedControlLoop()
+    torque = loop.on_state(s, 1, (0.0, 0.0, math.pi, 0.0), 'measured')
+    assert loop.phase == 'excite' and torque == pytest.approx(0.025)
+    loop.on_state(s, 2, (0.0, 0.0, 0.05, 0.0), 'measured')
+    assert loop.phase == 'balance'
+    plain = StampedControlLoop()
+    plain.on_state(build_settings({**VALUES, 'use_friction': False}), 1, X, 'measured')
+    assert plain.phase == 'balance'
