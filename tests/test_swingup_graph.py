@@ -33,9 +33,10 @@ def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str]
     theta = np.arctan2(np.sin(x[:, 2]), np.cos(x[:, 2]))
     t = t * 1e-9  # lockstep stamps: simulated time since plant_sim started, hanging at rest
     outside = np.flatnonzero(np.abs(theta) >= 0.1)
-    # the recorder may join after the first swings; what it saw: still swinging at 1 s, caught
-    # within 10 s and held to the end
-    assert 1.0 < t[outside[-1]] < 10.0, t[outside[-1]]
+    # the recorder joins when it has matched the topics, at 2-4 s of simulated time here, which
+    # may be after the catch: the catch was at the last sample outside, or before the first
+    catch_s = t[outside[-1]] if outside.size else t[0]
+    assert catch_s < 10.0, catch_s  # caught within 10 s and held to the end
     assert np.max(np.abs(x[:, 0])) < 2.0
     (window,) = score_bag(bag)
     assert window.cycle == 'zero' and window.Q11 < 0.05
