@@ -41,8 +41,8 @@ from .lq import LQDesign
 
 
 def wrap_angle(theta: float) -> float:
-    """Angle in (-π, π] [rad]; θ = 0 upright."""
-    return math.atan2(math.sin(theta), math.cos(theta))
+    """Angle in (-π, π] [rad]; θ = 0 upright (the kernels' :func:`~furuta_controller.kernels.wrapped`)."""
+    return ck.wrapped(float(theta))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,11 +12,11 @@ import math
 
 import numpy as np
 
+from furuta_bench.sim.closedloop_runs import ENCODER_4096
 from furuta_bench.sim.scenario import Scenario
 
 #: sensor noise of the main job (tools/demo.py), std of (φ, φ̇, θ, θ̇) [rad, rad/s]
 NOISE_STD = (1e-4, 5e-3, 1e-4, 5e-3)
-ENCODER_4096 = 2 * math.pi / 4096
 
 
 @dataclasses.dataclass(frozen=True)
