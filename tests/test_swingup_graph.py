@@ -15,19 +15,20 @@ from furuta_bench.bags import bagio, bagread  # noqa: E402
 from furuta_bench.sim.graph_runs import bench_on_graph  # noqa: E402
 
 
+@pytest.mark.parametrize('scheme', ['lugre_freidovich', 'lugre_observer_freidovich'])
 def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str],
-                                                         tmp_path: pathlib.Path) -> None:
-    """θ = π at rest, 2π/4096 encoders, lugre_freidovich: caught within 10 s, then held.
+                                                         tmp_path: pathlib.Path, scheme: str) -> None:
+    """θ = π at rest, 2π/4096 encoders: caught within 10 s, held, and the window after the catch.
 
-    The bench settles 9 s (the swing-up stays outside the window), then a 4 s zero window; the
-    controller's status reports the phase it is in. The fast runner catches this case at 3.51 s,
-    the graph too (measured 3.51 s).
+    The bench waits for the controller's balance phase (``wait_for_catch``), settles 1 s, then a
+    4 s zero window; the observer (5.3) gets no tracking error until the catch, told by the
+    status. The fast runner catches these cases at 3.51 and 3.60 s; the graph at the same times.
     """
     bag = bench_on_graph(
-        tmp_path / 'swing', cycles=['zero'], scheme='lugre_freidovich', duration_s=4.0,
-        settle_s=9.0, quantization_rad=2 * math.pi / 4096, env=ros_env,
+        tmp_path / 'swing', cycles=['zero'], scheme=scheme, duration_s=4.0,
+        settle_s=1.0, quantization_rad=2 * math.pi / 4096, env=ros_env,
         node_params={'plant_sim': {'initial_state': f'[0.0,0.0,{math.pi!r},0.0]'},
-                     'controller': {'swing_up': 'true'}})
+                     'controller': {'swing_up': 'true'}, 'bench': {'wait_for_catch': 'true'}})
     b = bagread.read_bag(bag)
     t, x = bagread.furuta_states(b.topics['/furuta/measured_state'])
     theta = np.arctan2(np.sin(x[:, 2]), np.cos(x[:, 2]))
@@ -39,6 +40,11 @@ def test_the_graph_swings_up_from_rest_catches_and_holds(ros_env: dict[str, str]
     assert catch_s < 10.0, catch_s  # caught within 10 s and held to the end
     assert np.max(np.abs(x[:, 0])) < 2.0
     (window,) = score_bag(bag)
+    if outside.size:  # the recorder saw the swing-up: the window starts settle_s after the catch
+        balance_s = t[np.flatnonzero(np.abs(theta) < 0.3)[0]]  # the controller's catch_angle
+        assert window.start_s >= balance_s + 1.0 - 1e-3, (window.start_s, balance_s)
+    in_window = (t >= window.start_s) & (t < window.end_s)
+    assert np.max(np.abs(theta[in_window])) < 0.1
     assert window.cycle == 'zero' and window.Q11 < 0.05
     store = bagio.typestore()
     messages = [store.deserialize_cdr(raw, 'diagnostic_msgs/msg/DiagnosticArray')

@@ -18,8 +18,6 @@ The sequences are :mod:`furuta_bench.sequencer`'s (pure, tested alone).
 
 from __future__ import annotations
 
-import math
-
 import rclpy
 from rcl_interfaces.srv import SetParameters
 from rclpy.clock import Clock, ClockType
@@ -28,42 +26,23 @@ from rclpy.node import Node
 from furuta_bench import sequencer as seq
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.recorder_process import start_recorder, stop_recorder
+from furuta_bench.bench_parameters import SPECS
 from furuta_interfaces.msg import CycleMarker
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
-    ParamSpec,
     StatePublisher,
     TorquePublisher,
     cycle_marker_message,
     declare_read_only,
     set_string_parameter,
     spin,
+    subscribe_controller_phase,
     subscribe_raw,
 )
 
 #: wall time between the last END and closing the recorder [s]
 DRAIN_S = 1.0
 
-SPECS = [
-    ParamSpec('cycles', ['zero', 'step', 'chirp'], 'test cycles of each scheme, in order'),
-    ParamSpec('schemes', ['none', 'coulomb', 'dahl', 'lugre_freidovich', 'lugre_observer_freidovich'],
-              'friction models compared (furuta_friction.MODEL_NAMES)'),
-    ParamSpec('repeats', 3, 'repeats of every cycle and scheme (eq. 3.21)', 1, 1000),
-    ParamSpec('duration_s', 20.0, 'length of each evaluation window [s]', 0.01, 3600.0),
-    ParamSpec('settle_s', 2.0, 'zero reference before each window [s]', 0.0, 600.0),
-    ParamSpec('step_amplitude_rad', math.pi / 4, 'step height and chirp amplitude [rad]', 0.0, 3.2),
-    ParamSpec('step_period_s', 10.0, 'step period [s]', 0.01, 3600.0),
-    ParamSpec('chirp_c1', 0.0075, 'chirp coefficient c1 of eq. 3.18 [1/s²]', 0.0, 100.0),
-    ParamSpec('friction_node', '/friction_estimator', 'node whose `model` parameter is switched'),
-    ParamSpec('experiment', 'cycles', 'cycles: the test cycles through the controller; or an '
-              'identification experiment driving /furuta/arm_torque itself (pendulum detached, '
-              'no controller)', choices=('cycles', *seq.ID_EXPERIMENTS)),
-    ParamSpec('levels', [0.02], 'identification: moment [Nm], ramp amplitude [Nm], K_p [V/rad] or '
-              'velocity reference [rad/s] per run'),
-    ParamSpec('k_u', 10.96, 'identification: voltage constant for P control [V/Nm]', 0.01, 1000.0),
-    ParamSpec('record_bag', '', 'bag directory to record the run into ("" = do not record)'),
-    ParamSpec('shutdown_when_done', True, 'exit after the last window'),
-]
 
 
 class BenchNode(Node):
@@ -83,6 +62,10 @@ class BenchNode(Node):
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
         self._recorder = start_recorder(values['record_bag'], CONTRACT) if values['record_bag'] else None
         self._ready = False
+        # a swing-up must be caught before the first window (the controller's status says when)
+        self._caught = not values['wait_for_catch']
+        if not self._caught:
+            subscribe_controller_phase(self, self._on_phase)
         self._last_t = 0
         self._finished = False
         # the newest states, not every one: the reference must keep up with a lockstep loop (a
@@ -97,7 +80,8 @@ class BenchNode(Node):
             # start when the recorder listens (it alone subscribes to the markers) and the
             # parameter service answers
             recording = self._recorder is None or self._cycle.get_subscription_count() > 0
-            self._ready = recording and (self.identifying or self._client.service_is_ready())
+            self._ready = recording and self._caught and (self.identifying or
+                                                          self._client.service_is_ready())
             if not self._ready:
                 self._reference.publish(t, (0.0, 0.0, 0.0, 0.0))
                 if self.identifying:
@@ -117,6 +101,11 @@ class BenchNode(Node):
             self._switch(action.switch_to)
         if action.done and not self._finished:
             self._finish()
+
+    def _on_phase(self, phase: str) -> None:
+        if phase == 'balance' and not self._caught:
+            self._caught = True
+            self.get_logger().info('bench: the controller balances; the plan starts')
 
     def _switch(self, scheme: str) -> None:
         def answered(ok: bool, reason: str) -> None:

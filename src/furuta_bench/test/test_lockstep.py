@@ -147,11 +147,12 @@ def test_sensor_quantization_and_seeded_noise() -> None:
     assert not np.array_equal(a.measured_state[:, 1], c.measured_state[:, 1])
 
 
-@pytest.mark.parametrize('model', ['none', 'lugre_observer_freidovich'])
-def test_swing_up_compiled_equals_the_object_loop(model: str) -> None:
-    """The swing-up from rest (excitation, energy law, catch, LQ) steps alike in both backends."""
+@pytest.mark.parametrize(('model', 'arm_limit'), [('none', 0.0), ('lugre_observer_freidovich', 0.0),
+                                                ('none', 0.8)])
+def test_swing_up_compiled_equals_the_object_loop(model: str, arm_limit: float) -> None:
+    """The swing-up from rest (excitation, energy law, brake, catch, LQ) steps alike in both backends."""
     s = Scenario(duration=7.0, initial_state=(0.0, 0.0, np.pi, 0.0)).with_changes(
-        **{'controller.swing_up': True, 'estimator.model': model,
+        **{'controller.swing_up': True, 'estimator.model': model, 'controller.arm_limit': arm_limit,
            'sensor.noise_std': (1e-4, 5e-3, 1e-4, 5e-3), 'sensor.quantization': 1e-3})
     a, b = simulate(scenario=s, backend='compiled'), simulate(scenario=s, backend='python')
     for field in FIELDS:

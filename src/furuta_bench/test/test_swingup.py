@@ -34,8 +34,34 @@ def test_compensation_catches_sooner_than_none() -> None:
     assert times['coulomb'] < times['none'] and times['lugre_freidovich'] < times['none'], times
 
 
+#: the brake's own overshoot past the limit: it starts on a sample boundary (1e-4 s at up to
+#: 8 rad/s: under 1 mrad), and after the catch the LQ law moves the arm (measured 0 at 0.8 rad)
+LIMIT_TOLERANCE_RAD = 0.01
+
+
+@pytest.mark.parametrize('model', MODELS)
+@pytest.mark.parametrize(('noisy', 'seed'), [(False, 0), (True, 1)])
+def test_with_a_travel_limit_the_arm_stays_inside_it_and_the_pendulum_is_still_caught(
+        model: str, noisy: bool, seed: int) -> None:
+    """arm_limit 0.8 rad (the free swing-up travels 1.4): caught within 10 s, |φ| ≤ 0.8 rad throughout.
+
+    Measured: none 5.66 s, coulomb 3.62 s, lugre_freidovich 3.69 s; peak |φ| 0.80 rad.
+    """
+    scenario = swing_up_scenario(model, noisy=noisy, seed=seed, arm_limit=0.8)
+    result = swing_up_result(simulate(scenario=scenario))
+    assert result.catch_s < 10.0, result
+    assert result.peak_arm_rad <= 0.8 + LIMIT_TOLERANCE_RAD, result
+
+
+def test_without_the_limit_the_same_run_travels_beyond_it() -> None:
+    """The limit is what holds the arm: off, the same swing-up passes 0.8 rad (1.39 measured)."""
+    result = swing_up_result(simulate(scenario=swing_up_scenario('none', noisy=False)))
+    assert result.peak_arm_rad > 1.0, result
+
+
 @pytest.mark.parametrize(('field', 'value'), [('excite_torque', -0.1), ('catch_angle', math.nan),
-                                              ('release_angle', 0.1)])
+                                              ('release_angle', 0.1), ('brake_accel', 0.0),
+                                              ('arm_limit', -1.0)])
 def test_swing_up_constants_are_refused_by_name(field: str, value: float) -> None:
     """A negative, non-finite or inconsistent constant names the field."""
     with pytest.raises(ValueError, match=field):

@@ -25,7 +25,7 @@ from furuta_plant_sim.model import FurutaParams
 from .filters import DriveCompensation, FirstOrderLowPass
 from .lq import LQDesign, design_lq
 from .safety import FaultLatch, all_finite, safe_torque
-from .swingup import SwingUpController
+from .swingup import SwingUpController, SwingUpParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,6 +43,7 @@ class ControllerSettings:
     sample_time: float
     drive_gain: float = 1.0
     drive_lag_s: float = 0.0
+    arm_limit: float = 0.0
 
 
 def build_settings(v: dict) -> ControllerSettings:
@@ -58,7 +59,8 @@ def build_settings(v: dict) -> ControllerSettings:
     return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
                               v['use_friction'], v['friction_sync'] == 'same_stamp',
                               float(v['filter_hz']), v['swing_up'],
-                              int(v['stale_periods']), float(v['sample_time']), *drive)
+                              int(v['stale_periods']), float(v['sample_time']), *drive,
+                              float(v.get('arm_limit', 0.0)))
 
 
 class StampedControlLoop:
@@ -100,7 +102,8 @@ class StampedControlLoop:
     def _try_compute(self, s: ControllerSettings, ns: int) -> float | None:
         if s is not self._active:
             self._active = s
-            self._law = SwingUpController(s.plant, s.lq) if s.swing_up else s.lq
+            self._law = (SwingUpController(s.plant, s.lq, SwingUpParams(arm_limit=s.arm_limit))
+                         if s.swing_up else s.lq)
             self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
             self._drive = DriveCompensation(s.drive_gain, s.drive_lag_s, s.sample_time)
         if ns not in self._states['measured'] or (any(s.observed) and ns not in

@@ -53,6 +53,8 @@ SPECS = [
     ParamSpec('drive_lag_s', 0.0, 'first-order lag of the drive [s], corrected by a lead '
               '(1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag)', 0.0, 1.0),
     ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
+    ParamSpec('arm_limit', 0.0, 'swing-up: arm travel limit ±arm_limit around the reference for '
+              'a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad)', 0.0, 10.0),
     ParamSpec('stale_periods', 200, 'periods without a fresh state before the fault (0.2 s at '
               '1 kHz: a loaded 2-core machine stalls for tens of ms)', 1, 100000),
     ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),

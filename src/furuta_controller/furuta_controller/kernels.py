@@ -53,12 +53,18 @@ def drive_compensation_step(state: np.ndarray, u: float, alpha: float, ratio: fl
 
 # swing-up parameter vector layout (swingup.SwingUpParams.vector) and phases
 (SW_K_LYA, SW_ENERGY_TARGET, SW_K_PROP, SW_PHI_DEAD, SW_EXCITE_TORQUE, SW_EXCITE_ENERGY,
- SW_EXCITE_SPEED, SW_CATCH, SW_RELEASE) = range(9)
-N_SWING = 9
+ SW_EXCITE_SPEED, SW_CATCH, SW_RELEASE, SW_ARM_LIMIT, SW_BRAKE_ACCEL) = range(11)
+N_SWING = 11
 PHASE_EXCITE, PHASE_PUMP, PHASE_BALANCE = 0, 1, 2
 PHASE_NAMES = ('excite', 'pump', 'balance')
-# swing-up state layout: phase, sign of the excitation
-SW_PHASE, SW_SIGN = 0, 1
+# swing-up state layout: phase, sign of the excitation, braking at the travel limit (1) or not
+SW_PHASE, SW_SIGN, SW_BRAKING = 0, 1, 2
+
+
+@njit
+def new_swing_state(balancing: bool = False) -> np.ndarray:
+    """The swing-up state vector (SW_* layout) at the start: excite (or balance), sign +1, no brake."""
+    return np.array([float(PHASE_BALANCE if balancing else PHASE_EXCITE), 1.0, 0.0])
 
 
 @njit
@@ -87,13 +93,21 @@ def reaction_compensation(x: np.ndarray, dv: np.ndarray) -> float:
 def energy_law_torque(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray) -> float:
     """M_comp + M_add + M_prop of eqs. 3.3, 3.6, 3.9 and 3.11 (section 3.1.3) [Nm]."""
     C1, C2, C3, J, R = dv[pk.C1], dv[pk.C2], dv[pk.C3], dv[pk.J], dv[pk.R]
-    phi_dot, theta, theta_dot = x[1], x[2], x[3]
+    theta, theta_dot = x[2], x[3]
     s, c = math.sin(theta), math.cos(theta)
     det = C1 * (C1 * s * s + C3 + J) - (C2 * R * c) ** 2
-    cancel = -det / (C2 * R) * phi_dot ** 2 * s
     pump = -sp[SW_K_LYA] * (swing_energy(theta, theta_dot, dv) - sp[SW_ENERGY_TARGET]) \
         * theta_dot * c / det
-    return reaction_compensation(x, dv) + cancel + pump + arm_dead_zone(x[0], phi_ref, sp)
+    return reaction_cancel_torque(x, dv) + pump + arm_dead_zone(x[0], phi_ref, sp)
+
+
+@njit
+def reaction_cancel_torque(x: np.ndarray, dv: np.ndarray) -> float:
+    """M_comp of eq. 3.3 plus the centrifugal part of M_add (3.6) [Nm]: the pendulum stops moving the arm."""
+    C1, C2, C3, J, R = dv[pk.C1], dv[pk.C2], dv[pk.C3], dv[pk.J], dv[pk.R]
+    s, c = math.sin(x[2]), math.cos(x[2])
+    det = C1 * (C1 * s * s + C3 + J) - (C2 * R * c) ** 2
+    return reaction_compensation(x, dv) - det / (C2 * R) * x[1] ** 2 * s
 
 
 @njit
@@ -127,8 +141,43 @@ def swing_up_step(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray,
         return math.nan
     excite = swing_energy(x[2], x[3], dv) < sp[SW_EXCITE_ENERGY] * sp[SW_ENERGY_TARGET]
     state[SW_PHASE] = PHASE_EXCITE if excite else PHASE_PUMP
+    if sp[SW_ARM_LIMIT] > 0.0:
+        # once started, the brake holds until the arm turns back: a brake that let go whenever
+        # the stopping distance fit again would chatter with the excitation and let the arm through
+        outward = (x[0] - phi_ref) * x[1] > 0.0
+        if outward and (state[SW_BRAKING] or must_brake(x[0] - phi_ref, x[1], sp[SW_ARM_LIMIT],
+                                                         sp[SW_BRAKE_ACCEL])):
+            state[SW_BRAKING] = 1.0
+            return arm_brake_torque(x, -math.copysign(sp[SW_BRAKE_ACCEL], x[1]), dv)
+        state[SW_BRAKING] = 0.0
     if not excite:
         return energy_law_torque(x, phi_ref, dv, sp)
     if abs(x[3]) > sp[SW_EXCITE_SPEED]:
         state[SW_SIGN] = 1.0 if x[3] * math.cos(x[2]) >= 0.0 else -1.0
-    return state[SW_SIGN] * sp[SW_EXCITE_TORQUE] + arm_dead_zone(x[0], phi_ref, sp)
+    torque = state[SW_SIGN] * sp[SW_EXCITE_TORQUE] + arm_dead_zone(x[0], phi_ref, sp)
+    if sp[SW_ARM_LIMIT] > 0.0:  # the pendulum's reaction alone would swing the arm ±1.3 rad
+        torque += reaction_cancel_torque(x, dv)
+    return torque
+
+
+@njit
+def must_brake(arm_error: float, phi_dot: float, limit: float, accel: float) -> bool:
+    """True when the arm, moving away from φ_ref, stops at or beyond ±``limit`` decelerating at ``accel``.
+
+    Stopping distance at constant deceleration a: ``φ̇² / (2 a)`` [rad].
+    """
+    if arm_error * phi_dot <= 0.0:
+        return False
+    return abs(arm_error) + phi_dot * phi_dot / (2.0 * accel) >= limit
+
+
+@njit
+def arm_brake_torque(x: np.ndarray, phi_ddot: float, dv: np.ndarray) -> float:
+    """The frictionless model's torque for arm acceleration ``phi_ddot`` at state ``x`` [Nm].
+
+    φ̈ of eq. 2.25 is affine in the torque, ``φ̈ = φ̈(0) + b M`` with ``b = C1 / det > 0``: the
+    torque is ``(φ̈ − φ̈(0)) / b``, the pendulum's reaction included (as M_comp of eq. 3.3).
+    """
+    free, _ = pk.accelerations(x[1], x[2], x[3], 0.0, 0.0, dv)
+    unit, _ = pk.accelerations(x[1], x[2], x[3], 1.0, 0.0, dv)
+    return (phi_ddot - free) / (unit - free)

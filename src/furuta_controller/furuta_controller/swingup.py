@@ -20,9 +20,24 @@ torques are then large enough to keep the arm slipping.
 
 Switching rule (ours; the thesis leaves it open): hand over to LQ when the pendulum is within
 ``catch_angle`` of upright (*balance*), back to swing-up outside ``release_angle``: hysteresis,
-so a noisy angle near the boundary does not chatter between the two laws. The arm's travel is
-held only by M_prop (3.11): with Table C.2 it stays within ±1.4 rad from rest, and the LQ law's
-catch moves it up to ±1.4 rad more; a rig with a cable needs more than that (not built).
+so a noisy angle near the boundary does not chatter between the two laws.
+
+Travel limit (``arm_limit`` > 0, for a rig with a cable; ours). Without it the arm's travel is
+held only by M_prop (3.11): from rest it swings up to ±1.4 rad, most of it the pendulum's
+reaction. Angular momentum about the vertical axis, ``(J + C3 + C1 sin²θ) φ̇ − C2 R cos θ θ̇``,
+changes only by the torque, so a pendulum swinging through ±π/2 around hanging throws an
+unresisted arm by about ``C2 R / (J + C3) · θ`` ≈ 0.4 θ. With a limit:
+
+1. the excitation adds M_comp and the centrifugal part of M_add (as the energy law does), so the
+   arm carries only the excitation's own motion, not the reaction;
+2. a brake: when the arm moves away from φ_ref and its stopping distance at ``brake_accel``,
+   ``φ̇² / (2 a)``, reaches the limit, the torque that gives ``φ̈ = −a sgn φ̇`` by the model (2.25,
+   the reaction included) until the arm turns back. It holds once started: a brake that let go
+   whenever the stopping distance fitted again chattered with the excitation and let the arm
+   through. Friction the model leaves out brakes too, so the arm stops short of the limit.
+
+The brake takes energy from the pendulum when it acts in the pump's direction, so a tight limit
+slows the swing-up; docs/swing_up.md gives the limits that still catch (measured).
 
 The law is :func:`furuta_controller.kernels.swing_up_step`, which the compiled runner calls too.
 """
@@ -67,6 +82,10 @@ class SwingUpParams:
         |θ̇| above which the excitation's sign follows the pendulum [rad/s].
     catch_angle, release_angle : float
         Switch to LQ inside ``|θ| < catch_angle``, back to swing-up outside ``release_angle`` [rad].
+    arm_limit : float
+        Travel limit ±arm_limit around φ_ref during the swing-up [rad]; 0: none (slip rings).
+    brake_accel : float
+        Deceleration of the brake at the travel limit [rad/s²].
     """
 
     k_lya: float = 2e-6
@@ -78,6 +97,8 @@ class SwingUpParams:
     excite_speed: float = 0.05
     catch_angle: float = 0.3
     release_angle: float = 0.7
+    arm_limit: float = 0.0
+    brake_accel: float = 60.0
 
     def __post_init__(self) -> None:
         """Refuse values the law cannot use, naming the field."""
@@ -87,6 +108,8 @@ class SwingUpParams:
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f'{f.name} = {value!r}: must be a finite number >= 0')
+        if self.brake_accel <= 0:
+            raise ValueError(f'brake_accel = {self.brake_accel!r}: must be > 0')
         if self.release_angle < self.catch_angle:
             raise ValueError(f'release_angle = {self.release_angle!r}: must be >= catch_angle = '
                              f'{self.catch_angle!r}')
@@ -96,7 +119,7 @@ class SwingUpParams:
         target = self.energy_target if self.energy_target is not None else 2.0 * params.C2 * params.g
         return np.array([self.k_lya, target, self.k_prop, self.phi_dead, self.excite_torque,
                          self.excite_energy, self.excite_speed, self.catch_angle,
-                         self.release_angle])
+                         self.release_angle, self.arm_limit, self.brake_accel])
 
 
 class SwingUpController:
@@ -120,7 +143,7 @@ class SwingUpController:
         self._dv = np.array(params.dynamics_vector)
         self._sp = self.swing.vector(params)
         self.energy_target = float(self._sp[ck.SW_ENERGY_TARGET])
-        self._state = np.array([float(ck.PHASE_EXCITE), 1.0])
+        self._state = ck.new_swing_state()
 
     @property
     def phase(self) -> str:
@@ -134,7 +157,7 @@ class SwingUpController:
 
     def reset(self, balancing: bool = False) -> None:
         """Start in swing-up (or in balancing) mode."""
-        self._state[:] = (ck.PHASE_BALANCE if balancing else ck.PHASE_EXCITE, 1.0)
+        self._state[:] = ck.new_swing_state(balancing)
 
     def torque(self, x: np.ndarray, x_ref: np.ndarray) -> float:
         """Torque for state x and reference x_ref [Nm], before limiting and compensation."""

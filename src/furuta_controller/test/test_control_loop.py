@@ -68,3 +68,18 @@ def test_the_phase_follows_the_swing_up_law() -> None:
     plain = StampedControlLoop()
     plain.on_state(build_settings({**VALUES, 'use_friction': False}), 1, X, 'measured')
     assert plain.phase == 'balance'
+
+
+def test_the_arm_limit_parameter_brakes_an_arm_heading_past_it() -> None:
+    """arm_limit 0.5 rad: an arm at 0.45 rad moving out at 3 rad/s gets the brake's torque, against it.
+
+    The stopping distance at 60 rad/s² is 0.075 rad: 0.45 + 0.075 ≥ 0.5. Without the limit the
+    same state gets the excitation (+0.025 Nm plus the dead-zone P law, outward).
+    """
+    x = (0.45, 3.0, math.pi - 0.2, 0.0)
+    limited = StampedControlLoop().on_state(
+        build_settings({**VALUES, 'swing_up': True, 'use_friction': False, 'arm_limit': 0.5}),
+        1, x, 'measured')
+    free = StampedControlLoop().on_state(
+        build_settings({**VALUES, 'swing_up': True, 'use_friction': False}), 1, x, 'measured')
+    assert limited < -0.05 and free > 0.0, (limited, free)

@@ -25,6 +25,7 @@ from furuta_ros_support.ros_plumbing import (
     ParameterSnapshot,
     ParamSpec,
     spin,
+    subscribe_controller_phase,
     subscribe_raw,
 )
 
@@ -93,6 +94,10 @@ class FrictionEstimatorNode(Node):
         self._subscribe(self._active.velocity_source)
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_torque, CONTRACT_QOS)
+        # a swing-up has no reference to track: the closed-loop observers get no tracking error
+        # until the controller balances (as on the runner; here the status's 10 Hz later)
+        self._tracking = True
+        subscribe_controller_phase(self, self._on_phase)
 
     def _subscribe(self, source: str) -> None:
         """Listen to the state topic of the velocity source only (one message less per period)."""
@@ -109,6 +114,9 @@ class FrictionEstimatorNode(Node):
     def _on_torque(self, ns: int, torque: float) -> None:
         self._last_torque = torque
 
+    def _on_phase(self, phase: str) -> None:
+        self._tracking = phase == 'balance'
+
     def _on_state(self, ns: int, x: tuple[float, float, float, float], source: str) -> None:
         phi, phi_dot = x[0], x[1]
         settings = self.settings.current  # read once per tick
@@ -122,9 +130,10 @@ class FrictionEstimatorNode(Node):
             self.get_logger().info(f'friction model now {settings.model}')
         # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
         control = self._last_torque - self._last_output
+        track = 1.0 if self._tracking else 0.0
         torque = self._estimator.step(phi_dot, control=control,
-                                      position_error=phi - self._reference[0],
-                                      velocity_error=phi_dot - self._reference[1],
+                                      position_error=track * (phi - self._reference[0]),
+                                      velocity_error=track * (phi_dot - self._reference[1]),
                                       position=phi)
         self._last_output = torque
         self._pub.publish(cdr.encode_friction(ns, settings.model, torque, self._estimator.z,

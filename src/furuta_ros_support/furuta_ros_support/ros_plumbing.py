@@ -277,6 +277,17 @@ class StatusPublisher:
         self._pub.publish(msg)
 
 
+def subscribe_controller_phase(node: Node, callback: Callable[[str], None]) -> None:
+    """Call ``callback(phase)`` with each ``phase`` the controller reports on /furuta/status (10 Hz)."""
+    def on_status(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == 'controller':
+                for pair in status.values:
+                    if pair.key == 'phase':
+                        callback(pair.value)
+    node.create_subscription(DiagnosticArray, '/furuta/status', on_status, 10)
+
+
 #: declared by the loop nodes; :func:`spin` applies it before the executor starts its threads
 REALTIME_PRIORITY = ParamSpec(
     'realtime_priority', 0, 'SCHED_FIFO priority of the node process, 1-99, for a real-time run '

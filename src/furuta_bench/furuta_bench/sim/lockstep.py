@@ -166,7 +166,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
     """
     work = np.zeros((6, y.shape[0]))
     drive_state = np.zeros(2)
-    swing_state = np.array([float(ck.PHASE_EXCITE), 1.0])
+    swing_state = ck.new_swing_state()
     est_state = np.zeros(fk.N_STATE)
     delay_line = np.zeros(delay + 1)
     filt_phi_dot = y[pk.PHI_DOT]
@@ -279,8 +279,8 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
                   reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
-                  _drive_vector(s), s.controller.swing_up, SwingUpParams().vector(s.plant), out,
-                  states)
+                  _drive_vector(s), s.controller.swing_up,
+                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), out, states)
     return _tape(s, out, states)
 
 
@@ -290,7 +290,8 @@ def _simulate_python(s: Scenario) -> Tape:
     plant = FurutaPlant(s.plant, s.plant_friction, s.effects, x0=s.initial_state,
                         min_substeps=MIN_SUBSTEPS)
     lq, H, x_hat0 = _loop_design(s)
-    controller = SwingUpController(s.plant, lq) if s.controller.swing_up else lq
+    controller = (SwingUpController(s.plant, lq, SwingUpParams(arm_limit=s.controller.arm_limit))
+                  if s.controller.swing_up else lq)
     observer = HighGainObserver(s.plant, T, H, x0=x_hat0)
     estimator = make_estimator(s.estimator.model, s.estimator.params, T)
     analog = s.sensor.velocity == 'analog_filter'

@@ -154,7 +154,10 @@ class ControllerSpec:
         open-loop compensation from cancelling the friction exactly (7.5e-4 rad of limit cycle
         remain with 250 Hz in the chapter-5 setup, none without).
     swing_up : bool
-        Energy swing-up with switch to LQ (runs on the Python backend).
+        Energy swing-up with switch to LQ (furuta_controller.swingup).
+    arm_limit : float
+        Travel limit of the arm during the swing-up, ±arm_limit around φ_ref [rad], for a rig
+        with a cable; 0 (default) is none (the thesis's rig has slip rings).
     dither_amplitude : float
         A pseudo-random binary dither ±amplitude added to the command [Nm] (0: off): it keeps the
         loop excited for identification (chapter 4) without changing the reference.
@@ -173,6 +176,7 @@ class ControllerSpec:
     observed: tuple[bool, bool, bool, bool] | None = None
     filter_hz: float = 0.0
     swing_up: bool = False
+    arm_limit: float = 0.0
     dither_amplitude: float = 0.0
     dither_period: float = 0.01
     drive_gain: float = 1.0
@@ -189,6 +193,7 @@ class ControllerSpec:
         _finite('controller.dither_period', self.dither_period, positive=True)
         _finite('controller.drive_gain', self.drive_gain, positive=True)
         _finite('controller.drive_lag_s', self.drive_lag_s, non_negative=True)
+        _finite('controller.arm_limit', self.arm_limit, non_negative=True)
         if self.feedback not in ('state', 'observer'):
             raise ScenarioError('controller.feedback', self.feedback, "must be 'state' or 'observer'")
         if self.observed is not None:

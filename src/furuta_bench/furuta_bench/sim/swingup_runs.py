@@ -39,9 +39,11 @@ class SwingUpResult:
     control_energy: float
 
 
-def swing_up_scenario(model: str, *, noisy: bool, seed: int = 0, duration_s: float = 15.0) -> Scenario:
-    """The run of the module docstring with friction model ``model``."""
-    changes = {'controller.swing_up': True, 'estimator.model': model, 'cycle.kind': 'zero',
+def swing_up_scenario(model: str, *, noisy: bool, seed: int = 0, duration_s: float = 15.0,
+                      arm_limit: float = 0.0) -> Scenario:
+    """The run of the module docstring with friction model ``model``, arm travel limit ``arm_limit`` [rad]."""
+    changes = {'controller.swing_up': True, 'controller.arm_limit': arm_limit,
+               'estimator.model': model, 'cycle.kind': 'zero',
                'initial_state': (0.0, 0.0, math.pi, 0.0), 'duration': duration_s, 'seed': seed,
                'cycle.duration': duration_s}
     if noisy:
