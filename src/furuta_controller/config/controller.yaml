@@ -15,7 +15,7 @@ controller:
     drive_lag_s: 0.0  # first-order lag of the drive [s], corrected by a lead (1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag) [0.0 .. 1.0]
     swing_up: false  # energy swing-up with switch to LQ
     arm_limit: 0.0  # swing-up: arm travel limit ±arm_limit around the reference for a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad) [0.0 .. 10.0]
-    stale_periods: 200  # periods without a fresh state before the fault (0.2 s at 1 kHz: a loaded 2-core machine stalls for tens of ms) [1 .. 100000]
+    stale_periods: 1000  # periods without a fresh state before the fault (1 s at 1 kHz: plant_sim stalled 335 ms on a loaded 2-core machine) [1 .. 100000]
     k_u: 10.96  # voltage constant [V/Nm] (section 4.1) [1e-06 .. 1000000.0]
     u_max: 10.0  # voltage limit at the socket [V] [0.0 .. 10.0]
     realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]

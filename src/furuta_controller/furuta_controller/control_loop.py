@@ -11,6 +11,15 @@ low-pass filtered (``filter_hz``, 0 = off), corrected for the drive (``drive_gai
 ±u_max/k_u; a non-finite input or output latches a fault
 (:class:`~furuta_controller.safety.FaultLatch`) and the torque is zero until it is cleared.
 The node only converts messages and publishes what this returns.
+
+A sample whose other inputs (the friction estimate with ``friction_sync: same_stamp``, the
+observer's estimate) are not in when the next measured state arrives is dropped, and the new
+state is answered at once with the newest of each input (counted in :attr:`late_samples`):
+a command is never computed for a state older than the newest one. Waiting instead let a
+starved estimator's backlog through: on a loaded 2-core machine its estimates came 40-300 ms
+after their states, the controller answered those old states, and the plant applied commands
+200-300 ms old until the pendulum fell. In lockstep the plant waits for each command, so no
+state is ever superseded and every sample is exact.
 """
 
 from __future__ import annotations
@@ -75,6 +84,8 @@ class StampedControlLoop:
         self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
         self._friction: dict[int, float] = {}
         self._latest_friction = 0.0
+        self._latest_estimated: tuple | None = None
+        self.late_samples = 0
         self.reference = np.zeros(4)
         self._active: ControllerSettings | None = None
         self._law = None
@@ -87,9 +98,21 @@ class StampedControlLoop:
         return self._law.phase if isinstance(self._law, SwingUpController) else 'balance'
 
     def on_state(self, s: ControllerSettings, ns: int, x: tuple, key: str) -> float | None:
-        """A measured or estimated state (``key``) stamped ``ns``; the torque if the sample is complete."""
+        """A measured or estimated state (``key``) stamped ``ns``; the torque if the sample is complete.
+
+        A measured state that finds an older one still waiting supersedes it: it is answered
+        now with the newest friction estimate and observer state (module docstring).
+        """
         self._states[key][ns] = x
-        return self._try_compute(s, ns)
+        if key == 'estimated':
+            self._latest_estimated = x
+            return self._try_compute(s, ns)
+        waiting = [k for k in self._states['measured'] if k < ns]
+        for k in waiting:
+            del self._states['measured'][k]
+        if waiting:
+            self.late_samples += 1
+        return self._try_compute(s, ns, now=bool(waiting))
 
     def on_friction(self, s: ControllerSettings, ns: int, torque_nm: float) -> float | None:
         """The friction estimate of the state stamped ``ns``; the torque if the sample is complete."""
@@ -99,24 +122,25 @@ class StampedControlLoop:
         self._friction[ns] = torque_nm
         return self._try_compute(s, ns)
 
-    def _try_compute(self, s: ControllerSettings, ns: int) -> float | None:
+    def _try_compute(self, s: ControllerSettings, ns: int, now: bool = False) -> float | None:
         if s is not self._active:
             self._active = s
             self._law = (SwingUpController(s.plant, s.lq, SwingUpParams(arm_limit=s.arm_limit))
                          if s.swing_up else s.lq)
             self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
             self._drive = DriveCompensation(s.drive_gain, s.drive_lag_s, s.sample_time)
-        if ns not in self._states['measured'] or (any(s.observed) and ns not in
-                                                   self._states['estimated']):
+        if ns not in self._states['measured']:
             return None
-        if s.use_friction and s.wait_for_friction and ns not in self._friction:
+        if not now and any(s.observed) and ns not in self._states['estimated']:
+            return None
+        if not now and s.use_friction and s.wait_for_friction and ns not in self._friction:
             return None
         measured = self._states['measured'].pop(ns)
-        estimated = self._states['estimated'].pop(ns, measured)
+        estimated = self._states['estimated'].pop(ns, self._latest_estimated or measured)
         if not s.use_friction:
             friction = 0.0
         elif s.wait_for_friction:
-            friction = self._friction.pop(ns)
+            friction = self._friction.pop(ns, self._latest_friction)
         else:
             friction = self._latest_friction
         for buffer in (*self._states.values(), self._friction):  # drop what can no longer match

@@ -3,16 +3,15 @@
 The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: for each
 sample it waits for the state it feeds back (measured, or the observer's per
 ``observed``) and, with ``use_friction``, the friction estimate of the same stamp
-(``friction_sync: latest`` takes the newest estimate instead, one hop less in real time); then
+(``friction_sync: latest`` takes the newest estimate instead, one hop less in real time), until
+the next state comes (then that one is answered with the newest inputs: ``late_samples``); then
 ``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), drive
-correction (``drive_gain``, ``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's
-stamp. Reference from /furuta/reference (zero if none).
-
-Safety: a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has
-run (100 states), latches a fault:
-the output is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches
-a stop the same way. Status goes to /furuta/status (diagnostic_msgs) at 10 Hz, with the law's
-``phase``: excite, pump or balance (balance without ``swing_up``).
+correction (``drive_gain``, ``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's stamp.
+Reference from /furuta/reference (zero if none). Safety: a NaN or infinite input, or no fresh
+state for ``stale_periods`` periods once the loop has run (100 states; not judged right after a
+stall of this process: ``own_stalls``), latches a fault: the output is zero (published every
+period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status goes to
+/furuta/status (diagnostic_msgs) at 10 Hz, with the law's ``phase``: excite, pump or balance.
 """
 
 from __future__ import annotations
@@ -33,7 +32,7 @@ from furuta_ros_support.ros_plumbing import (
 )
 
 from .control_loop import StampedControlLoop, build_settings
-from .safety import is_stale
+from .safety import StalenessWatchdog
 
 SPECS = [
     ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
@@ -55,8 +54,8 @@ SPECS = [
     ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
     ParamSpec('arm_limit', 0.0, 'swing-up: arm travel limit ±arm_limit around the reference for '
               'a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad)', 0.0, 10.0),
-    ParamSpec('stale_periods', 200, 'periods without a fresh state before the fault (0.2 s at '
-              '1 kHz: a loaded 2-core machine stalls for tens of ms)', 1, 100000),
+    ParamSpec('stale_periods', 1000, 'periods without a fresh state before the fault (1 s at 1 kHz: '
+              'plant_sim stalled 335 ms on a loaded 2-core machine)', 1, 100000),
     ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
     ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
     REALTIME_PRIORITY,
@@ -85,13 +84,12 @@ class ControllerNode(Node):
         if any(self.settings.current.observed):
             subscribe_raw(self, 'state', '/furuta/estimated_state',
                           lambda ns, x: self._on_state(ns, x, 'estimated'), CONTRACT_QOS)
-        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction,
-                      CONTRACT_QOS)
+        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction, CONTRACT_QOS)
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
-        # staleness is judged over stale_periods; checking every 10 ms is plenty and keeps a 1 kHz
-        # timer from competing with the state callbacks in the executor
+        # staleness over stale_periods, checked every 10 ms (a 1 kHz timer would compete with states)
+        self._staleness = StalenessWatchdog(0.01)
         self.create_timer(0.01, self._watchdog)
         self.create_timer(0.1, self._publish_status)
 
@@ -120,7 +118,7 @@ class ControllerNode(Node):
     def _watchdog(self) -> None:
         s = self.settings.current
         now = self._clock_ns()
-        if is_stale(self._last_state_ns, now, s.sample_time, s.stale_periods):
+        if self._staleness.stale(self._last_state_ns, now, s.sample_time, s.stale_periods):
             self.latch.trip(f'no fresh state for {s.stale_periods} periods')
         if self.latch.active:
             self._pub.publish(now, 0.0)
@@ -140,8 +138,11 @@ class ControllerNode(Node):
 
     def _publish_status(self) -> None:
         faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
+        dog = self._staleness
         self._status.publish(faults, {'fault_latched': str(self.latch.active).lower(),
-                                      'phase': self.loop.phase})
+                                      'phase': self.loop.phase, 'late_samples': str(self.loop.late_samples),
+                                      'own_stalls': str(dog.own_stalls),
+                                      'longest_state_gap_ms': f'{dog.longest_gap_ns * 1e-6:.1f}'})
 
 
 def main(args: list[str] | None = None) -> None:

@@ -58,3 +58,31 @@ def is_stale(last_ns: int | None, now_ns: int, period_s: float, max_periods: int
     if last_ns is None:
         return False
     return (now_ns - last_ns) > max_periods * period_s * 1e9
+
+
+class StalenessWatchdog:
+    """:func:`is_stale`, judged only at a check that came on time after the one before.
+
+    A check more than twice ``check_interval_s`` after the previous one means this process was
+    stalled itself: the inputs that came meanwhile are still queued behind the check, so it
+    judges nothing and the next check, after the queue has drained, does. Judging at once
+    latched "no fresh state" after the controller's own 200 ms stall on a loaded 2-core
+    machine, with 200 states waiting in its queue, and dropped a pendulum the queue would have
+    held. A real loss of input trips as before, at the first on-time check past the limit.
+    """
+
+    def __init__(self, check_interval_s: float) -> None:
+        self.check_interval_ns = check_interval_s * 1e9
+        self._last_check_ns: int | None = None
+        self.own_stalls = 0
+        self.longest_gap_ns = 0  # the longest time without input seen at an on-time check
+
+    def stale(self, last_ns: int | None, now_ns: int, period_s: float, max_periods: int) -> bool:
+        """True when the input is stale and this check came on time."""
+        previous, self._last_check_ns = self._last_check_ns, now_ns
+        if previous is not None and now_ns - previous > 2 * self.check_interval_ns:
+            self.own_stalls += 1
+            return False
+        if last_ns is not None:
+            self.longest_gap_ns = max(self.longest_gap_ns, now_ns - last_ns)
+        return is_stale(last_ns, now_ns, period_s, max_periods)

@@ -83,3 +83,33 @@ def test_the_arm_limit_parameter_brakes_an_arm_heading_past_it() -> None:
     free = StampedControlLoop().on_state(
         build_settings({**VALUES, 'swing_up': True, 'use_friction': False}), 1, x, 'measured')
     assert limited < -0.05 and free > 0.0, (limited, free)
+
+
+def test_a_state_whose_friction_is_late_is_superseded_by_the_next_one() -> None:
+    """same_stamp: state 1 waits; state 2 arrives first: 2 is answered now with the newest estimate.
+
+    The late estimate of 1 then computes nothing (no command for a state older than the newest),
+    and the next complete sample goes back to waiting for its own estimate.
+    """
+    s = build_settings(VALUES)
+    loop = StampedControlLoop()
+    assert loop.on_friction(s, 0, 0.002) is None  # an estimate whose state never came
+    assert loop.on_state(s, 1, X, 'measured') is None
+    x2 = (0.02, 0.0, 0.01, 0.0)
+    np.testing.assert_allclose(loop.on_state(s, 2, x2, 'measured'), lq_torque(s, x2) + 0.002,
+                               rtol=1e-12)
+    assert loop.late_samples == 1
+    assert loop.on_friction(s, 1, 0.004) is None
+    assert loop.on_state(s, 3, X, 'measured') is None
+    np.testing.assert_allclose(loop.on_friction(s, 3, 0.001), lq_torque(s, X) + 0.001, rtol=1e-12)
+    assert loop.late_samples == 1
+
+
+def test_in_order_samples_are_never_late() -> None:
+    """The lockstep order (state, estimate, command, next state) supersedes nothing."""
+    s = build_settings(VALUES)
+    loop = StampedControlLoop()
+    for k in range(1, 50):
+        assert loop.on_state(s, k, X, 'measured') is None
+        assert loop.on_friction(s, k, 0.001) is not None
+    assert loop.late_samples == 0

@@ -3,7 +3,7 @@
 import math
 import random
 
-from furuta_controller.safety import FaultLatch, all_finite, is_stale, safe_torque
+from furuta_controller.safety import FaultLatch, StalenessWatchdog, all_finite, is_stale, safe_torque
 from furuta_plant_sim.model import FurutaParams
 
 
@@ -39,3 +39,15 @@ def test_staleness_and_finiteness() -> None:
     assert not is_stale(0, 20_000_000, 1e-3, 20)
     assert is_stale(0, 20_000_001, 1e-3, 20)
     assert all_finite([0.0, 1.0]) and not all_finite([0.0, math.nan])
+
+
+def test_the_staleness_watchdog_judges_nothing_right_after_its_own_stall() -> None:
+    """Checks every 10 ms; a check 250 ms late is skipped, the next on-time one judges."""
+    dog = StalenessWatchdog(0.01)
+    ms = 1_000_000
+    assert not dog.stale(0, 10 * ms, 1e-3, 200)
+    assert not dog.stale(0, 260 * ms, 1e-3, 200)  # own stall: the queue has not drained yet
+    assert dog.own_stalls == 1
+    assert not dog.stale(265 * ms, 270 * ms, 1e-3, 200)  # the queued states came in
+    assert dog.stale(265 * ms, 466 * ms, 1e-3, 200) is False  # late check again
+    assert dog.stale(265 * ms, 476 * ms, 1e-3, 200)  # on time, 211 ms without a state: stale

@@ -75,7 +75,7 @@ class GraphPlant:
         self.latencies = LatencyHistogram()
         self.tick_intervals = LatencyHistogram()
         self._last_tick: float | None = None
-        self.periods = self.missed = 0
+        self.periods = self.missed = self.stale_commands = 0
         self._started = time.monotonic()
 
     @property
@@ -95,6 +95,9 @@ class GraphPlant:
         sent = self._sent.pop(ns, None)
         if sent is not None:
             self.latencies.record(time.perf_counter() - sent)
+        if ns < self.command[1]:  # answers a state older than the held command's: stale
+            self.stale_commands += 1
+            return False
         self.command = (torque_nm, ns)
         self.command_age = 0
         return ns == self.state_ns
@@ -136,7 +139,7 @@ class GraphPlant:
     def statistics(self) -> dict[str, float]:
         """Missed-period share, latency percentiles [ms], steps per second."""
         elapsed = time.monotonic() - self._started
-        return {'periods': self.periods, 'missed': self.missed,
+        return {'periods': self.periods, 'missed': self.missed, 'stale_commands': self.stale_commands,
                 'missed_percent': 100.0 * self.missed / max(1, self.periods),
                 'latency_p50_ms': 1e3 * self.latencies.percentile(50),
                 'latency_p99_ms': 1e3 * self.latencies.percentile(99),

@@ -72,3 +72,11 @@ def test_the_drive_delays_lags_and_scales_the_command_as_the_fast_runner(tmp_pat
     for u in commands:
         moved.advance(float(u), clock_ns=0)
     assert np.max(np.abs(moved.plant.state - core.plant.state)) > 1e-4  # the drive mattered
+
+
+def test_a_command_older_than_the_held_one_is_not_applied() -> None:
+    """Commands arriving out of order: the one for the newer state is kept, the old one counted."""
+    core = GraphPlant(build_settings({**VALUES, 'clock_mode': 'realtime'}))
+    core.on_command(5, 0.01)
+    assert not core.on_command(3, -0.02)
+    assert core.command == (0.01, 5) and core.statistics()['stale_commands'] == 1

@@ -25,13 +25,21 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Parser with every subcommand registered."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Parser with every subcommand registered; with ``only``, just that one's module is imported.
+
+    A subcommand's module may import the whole numerical stack (numpy, scipy, numba kernels):
+    importing all of them made ``furuta param get`` take 2.6-6 s on an idle 2-core machine and
+    20 s on a busy one, for a call whose own work is one service round trip.
+    """
     parser = argparse.ArgumentParser(
         prog='furuta', description='furuta_ws: friction-compensation experiments on a Furuta '
         'pendulum (ROS 2 Jazzy). Run `furuta SUBCOMMAND --help` for details.')
     sub = parser.add_subparsers(dest='command', metavar='SUBCOMMAND', required=True)
     for name, (module_name, help_text) in SUBCOMMANDS.items():
+        if only is not None and name != only:
+            sub.add_parser(name, help=help_text)
+            continue
         module = importlib.import_module(module_name)
         sub_parser = sub.add_parser(name, help=help_text, description=module.__doc__)
         module.add_arguments(sub_parser)
@@ -41,7 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the subcommand; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    only = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    args = build_parser(only).parse_args(argv)
     return int(args.handler(args) or 0)
 
 

@@ -1,0 +1,184 @@
+"""The floor under the node graph: the same four processes, topics and QoS, doing no work.
+
+    . env.sh && python benchmarks/bench_graph_floor.py [SECONDS] [RATE] [RUNS]    # ~1 min a run
+
+Four bare rclpy processes stand in for plant_sim, observer, friction_estimator and controller:
+each has the loop node's subscriptions and publishers (topics, message types, QoS of
+furuta_ros_support.ros_plumbing) and spins as :func:`furuta_ros_support.ros_plumbing.spin`
+does, but its callbacks only pass a prebuilt CDR payload on, restamped. The plant's 1 kHz timer
+publishes the state and the applied torque and counts a period missed when the command for the
+previous state had not come by the tick, as plant_sim does; the controller answers a state
+once its friction estimate is in (``friction_sync: same_stamp``) or at once (``latest``).
+
+Printed per run and setting: achieved rate, missed periods, and the CPU of each process in % of
+a core and µs per period: what rclpy and Fast DDS cost on this machine before any node does
+anything. benchmarks/bench_graph.py prints the real nodes' figures; docs/graph_cost.md puts the
+two side by side.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+ROLES = ('plant', 'observer', 'estimator', 'controller')
+
+
+def bare_node(role: str, rate: float, sync: str, stats: dict):
+    """A node with the subscriptions and publishers of ``role``'s loop node, doing no work."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+
+    from furuta_interfaces.msg import FrictionEstimate, FurutaState
+    from furuta_ros_support import cdr
+    from furuta_ros_support.ros_plumbing import CONTRACT_QOS, PUBLISHER_QOS, SAMPLE_QOS
+
+    node = rclpy.create_node(f'floor_{role}')
+    pubs = {}
+
+    def publisher(msg_type, topic):
+        pubs[topic] = node.create_publisher(msg_type, topic, PUBLISHER_QOS)
+        return pubs[topic]
+
+    def sub(msg_type, topic, callback, qos):
+        node.create_subscription(msg_type, topic, callback, qos, raw=True)
+
+    if role == 'plant':
+        state_pub = publisher(FurutaState, '/furuta/measured_state')
+        applied_pub = publisher(WrenchStamped, '/furuta/applied_torque')
+        last = {'sent': -1, 'answered': -1, 'seq': 0}
+
+        def on_command(payload: bytes) -> None:
+            last['answered'] = cdr.decode_torque(payload)[0]
+
+        def tick() -> None:
+            if last['answered'] >= 0:
+                stats['periods'] += 1
+                stats['missed'] += last['answered'] != last['sent']
+            last['seq'] += 1
+            last['sent'] = last['seq']
+            applied_pub.publish(cdr.encode_torque(last['seq'], 0.0))
+            state_pub.publish(cdr.encode_state(last['seq'], (0.0, 0.0, 0.0, 0.0)))
+        sub(WrenchStamped, '/furuta/arm_torque', on_command, CONTRACT_QOS)
+        node.create_timer(1.0 / rate, tick)
+    elif role == 'observer':
+        est_pub = publisher(FurutaState, '/furuta/estimated_state')
+        sub(FurutaState, '/furuta/measured_state',
+            lambda p: est_pub.publish(cdr.encode_state(cdr.decode_state(p)[0], (0.0,) * 4)), SAMPLE_QOS)
+        sub(WrenchStamped, '/furuta/arm_torque', lambda p: cdr.decode_torque(p), CONTRACT_QOS)
+        sub(FrictionEstimate, '/furuta/friction_estimate', lambda p: cdr.decode_friction(p),
+            CONTRACT_QOS)
+    elif role == 'estimator':
+        fr_pub = publisher(FrictionEstimate, '/furuta/friction_estimate')
+        sub(FurutaState, '/furuta/measured_state', lambda p: fr_pub.publish(cdr.encode_friction(
+            cdr.decode_state(p)[0], 'none', 0.0, 0.0, 0.0)), SAMPLE_QOS)
+        sub(FurutaState, '/furuta/reference', lambda p: cdr.decode_state(p), CONTRACT_QOS)
+        sub(WrenchStamped, '/furuta/arm_torque', lambda p: cdr.decode_torque(p), CONTRACT_QOS)
+    else:
+        cmd_pub = publisher(WrenchStamped, '/furuta/arm_torque')
+        pending: dict[int, int] = {}
+
+        def on_any(ns: int, need: int) -> None:
+            pending[ns] = pending.get(ns, 0) + 1
+            if pending[ns] >= need:
+                del pending[ns]
+                for old in [k for k in pending if k < ns]:
+                    del pending[old]
+                cmd_pub.publish(cdr.encode_torque(ns, 0.0))
+        need = 2 if sync == 'same_stamp' else 1
+        sub(FurutaState, '/furuta/measured_state', lambda p: on_any(cdr.decode_state(p)[0], need),
+            CONTRACT_QOS)
+        sub(FrictionEstimate, '/furuta/friction_estimate', lambda p: on_any(
+            cdr.decode_friction(p)[0], need) if need == 2 else None, CONTRACT_QOS)
+        sub(FurutaState, '/furuta/reference', lambda p: cdr.decode_state(p), CONTRACT_QOS)
+    return node
+
+
+def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str) -> None:
+    """One bare process holding the nodes of ``roles`` on one executor, as the loop nodes spin."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init()
+    stats = {'periods': 0, 'missed': 0}
+    nodes = [bare_node(role, rate, sync, stats) for role in roles]
+    executor = EventsExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    deadline = time.monotonic() + seconds
+    marks = []
+    while rclpy.ok() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+        if 'plant' in roles and not marks and stats['periods'] > 0:
+            marks.append((dict(stats), time.monotonic()))
+    if 'plant' in roles and marks:
+        (s0, t0) = marks[0]
+        with open(out, 'w') as f:
+            f.write(f"{stats['periods'] - s0['periods']} {stats['missed'] - s0['missed']} "
+                    f'{time.monotonic() - t0}\n')
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a process (/proc/PID/stat)."""
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = False) -> dict:
+    """The four bare nodes for ``seconds`` (after 5 s of start-up); figures of the window.
+
+    Four processes, or with ``composed`` one process holding all four on one executor.
+    """
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    out = tempfile.mktemp(prefix='floor_')
+    startup_s = 5.0
+    groups = [','.join(ROLES)] if composed else list(ROLES)
+    procs = [subprocess.Popen([sys.executable, __file__, '--role', group, str(rate), sync,
+                               str(seconds + startup_s + (0.0 if 'plant' in group else 2.0)), out],
+                              env=env) for group in groups]
+    time.sleep(startup_s)
+    cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+    time.sleep(seconds - 0.5)
+    cpu = [(cpu_seconds(p.pid) - c) / (time.monotonic() - t0) for p, c in zip(procs, cpu0, strict=True)]
+    for p in procs:
+        p.wait(timeout=60)
+    with open(out) as f:
+        periods, missed, wall = (float(v) for v in f.read().split())
+    os.unlink(out)
+    return {'rate_hz': periods / wall, 'missed_percent': 100.0 * missed / max(1.0, periods),
+            'cpu': dict(zip(['composed'] if composed else ROLES, cpu, strict=True))}
+
+
+def main() -> int:
+    """Print every run for both friction_sync settings."""
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
+    rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
+    runs = int(sys.argv[3]) if len(sys.argv) > 3 else 1
+    domain = 40
+    for k in range(runs):
+        for composed in (False, True):
+            for sync in ('same_stamp', 'latest'):
+                r = run(seconds, rate, sync, domain, composed)
+                domain += 1
+                cpu = ', '.join(f'{n} {100 * c:.0f} % ({1e6 * c / rate:.0f} µs)'
+                                for n, c in r['cpu'].items())
+                print(f'floor run {k + 1}, {"1 process" if composed else "4 processes"}, '
+                      f'{rate:.0f} Hz, {seconds:.0f} s, friction_sync {sync}: {r["rate_hz"]:.0f} Hz, '
+                      f'missed {r["missed_percent"]:.2f} %; CPU {cpu}', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    if len(sys.argv) > 1 and sys.argv[1] == '--role':
+        role_main(sys.argv[2].split(','), float(sys.argv[3]), sys.argv[4], float(sys.argv[5]),
+                  sys.argv[6])
+        sys.exit(0)
+    sys.exit(main())
