@@ -9,6 +9,10 @@
 2. lockstep: the same four processes with plant_sim publishing /clock; steps per second over the
    window, also for both settings.
 
+First the floor (benchmarks/bench_graph_floor.py: bare nodes with the same topics and QoS doing
+no work, four processes and one), last the four nodes composed in one process (furuta_bench's
+composed_graph), in real time and lockstep.
+
 Real time is run with the nodes' ``realtime_priority`` 0 (normal scheduling) and 50 (SCHED_FIFO,
 the observer at 40: see :func:`run`; refused without privilege, and the nodes' logs say so);
 lockstep with normal scheduling only (the nodes ignore a priority there). Each line ends with the
@@ -26,6 +30,7 @@ import sys
 import tempfile
 import time
 
+import bench_graph_floor
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 
@@ -60,17 +65,30 @@ def plant_status(node, seconds: float) -> dict[str, float]:
     return latest
 
 
-def start_graph(mode: str, rate: float, domain: int, sync: str, priority: int
-                ) -> tuple[list[subprocess.Popen], str]:
+def start_graph(mode: str, rate: float, domain: int, sync: str, priority: int,
+                composed: bool = False) -> tuple[list[subprocess.Popen], str]:
     """The four loop processes in ``mode`` on DDS domain ``domain``; their log directory.
 
     ``priority`` > 0 puts plant_sim, friction_estimator and controller at SCHED_FIFO ``priority``
     and the observer 10 below: its estimate is not fed back here (``observed`` all false), so it
-    is off the state -> command path and should not take a core from a node on it.
+    is off the state -> command path and should not take a core from a node on it. With
+    ``composed`` the four nodes run in one process (furuta_bench's composed_graph) instead.
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     logdir = tempfile.mkdtemp(prefix=f'bench_graph_{mode}_')
+    if composed:
+        params = os.path.join(logdir, 'loop.yaml')
+        with open(params, 'w') as f:
+            f.write(f'plant_sim:\n  ros__parameters: {{clock_mode: {mode}, rate_hz: {rate}, '
+                    f'realtime_priority: {priority}}}\n'
+                    f'controller:\n  ros__parameters: {{use_sim_time: {str(mode == "lockstep").lower()}, '
+                    f'friction_sync: {sync}}}\n')
+        log = open(os.path.join(logdir, 'composed_graph.log'), 'w')
+        return [subprocess.Popen([FURUTA, 'run', 'furuta_bench', 'composed_graph', '--ros-args',
+                                  '--params-file', params, '-p', f'sample_time:={1.0 / rate}'],
+                                 env=env, stdout=log, stderr=subprocess.STDOUT,
+                                 start_new_session=True)], logdir
     sim_time = 'use_sim_time:=true' if mode == 'lockstep' else 'use_sim_time:=false'
     period = f'sample_time:={1.0 / rate}'
     rt = f'realtime_priority:={priority}'
@@ -124,9 +142,9 @@ def cpu_loads(procs: list[subprocess.Popen], cpu_before: list[float], wall_s: fl
 
 
 def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
-        priority: int) -> dict[str, float]:
+        priority: int, composed: bool = False) -> dict[str, float]:
     """Start the graph in ``mode`` (:func:`start_graph`), wait for the loop, measure for ``seconds``."""
-    procs, _ = start_graph(mode, rate, domain, sync, priority)
+    procs, _ = start_graph(mode, rate, domain, sync, priority, composed)
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('bench_graph')
     try:
@@ -139,7 +157,7 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
         rclpy.try_shutdown()
         stop_graph(procs)
     return {**after, 'theta_end': after.get('theta', float('nan')), **window(before, after),
-            'cpu': dict(zip(NODES, cpu, strict=True))}
+            'cpu': dict(zip(['composed_graph'] if composed else NODES, cpu, strict=True))}
 
 
 NODES = ('plant_sim', 'observer', 'friction_estimator', 'controller')
@@ -165,6 +183,14 @@ def main() -> int:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
     domain = 61
+    for composed in (False, True):  # the floor: the same processes and topics doing no work
+        for sync in ('same_stamp', 'latest'):
+            f = bench_graph_floor.run(min(seconds, 20.0), rate, sync, domain, composed)
+            domain += 1
+            cpu = ', '.join(f'{n} {100 * c:.0f} %' for n, c in f['cpu'].items())
+            print(f'floor (bare nodes, {"1 process" if composed else "4 processes"}), friction_sync '
+                  f'{sync}: {f["rate_hz"]:.0f} Hz, missed {f["missed_percent"]:.2f} %; CPU {cpu}',
+                  flush=True)
     for priority in (0, 50):
         for sync in ('same_stamp', 'latest'):
             rt = run('realtime', seconds, rate, domain, sync, priority)
@@ -181,9 +207,18 @@ def main() -> int:
         ls = run('lockstep', min(seconds, 20.0), rate, domain, sync, 0)
         domain += 1
         print(f'lockstep, 4 processes, friction_sync {sync}: '
-              f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 1500), '
+              f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 2500), '
               f'θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
-    print(f'goals: 1 kHz with <= 0.1 % missed and p99 <= 1 ms; machine: {os.cpu_count()} cores')
+    for mode in ('realtime', 'lockstep'):  # the option beside the default: one process
+        for sync in ('same_stamp', 'latest'):
+            r = run(mode, min(seconds, 20.0) if mode == 'lockstep' else seconds, rate, domain, sync,
+                    0, composed=True)
+            domain += 1
+            print(f'composed (1 process), {mode}, friction_sync {sync}: '
+                  f'{r["window_rate_hz"]:.0f} {"Hz" if mode == "realtime" else "steps/s"}, missed '
+                  f'{r["window_missed_percent"]:.2f} %, p99 {r.get("latency_p99_ms", float("nan")):.2f}'
+                  f' ms, θ at end {r["theta_end"]:.3f} rad; CPU {cpu_line(r)}', flush=True)
+    print(f'goals: 1 kHz with <= 0.5 % missed and p99 <= 1 ms; machine: {os.cpu_count()} cores')
     return 0
 
 

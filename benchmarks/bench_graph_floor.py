@@ -10,10 +10,10 @@ publishes the state and the applied torque and counts a period missed when the c
 previous state had not come by the tick, as plant_sim does; the controller answers a state
 once its friction estimate is in (``friction_sync: same_stamp``) or at once (``latest``).
 
-Printed per run and setting: achieved rate, missed periods, and the CPU of each process in % of
-a core and µs per period: what rclpy and Fast DDS cost on this machine before any node does
-anything. benchmarks/bench_graph.py prints the real nodes' figures; docs/graph_cost.md puts the
-two side by side.
+Printed per run and setting, as four processes and as one process holding the four bare nodes on
+one executor: achieved rate, missed periods, and the CPU of each process in % of a core and µs
+per period: what rclpy and Fast DDS cost on this machine before any node does anything.
+benchmarks/bench_graph.py prints these rows beside the real nodes' figures in one run.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ every node process with py-spy for SECONDS (default 15) at 250 Hz without stoppi
 (``--nonblocking``: with ``--native`` py-spy must stop the process for each sample, and the loop
 then closes a few dozen periods a second), Python frames only, idle threads left out, so a
 sample is CPU time. The executor is rclpy's EventsExecutor, C++, so its own work (take,
-dispatch, the DDS below it) shows as time in ``spin`` itself. Each sample's stack is put in one
+dispatch, the DDS below it) shows as time in ``spin_nodes`` itself. Each sample's stack is put in one
 category:
 
 ==================  ====================================================================
@@ -51,7 +51,8 @@ CATEGORIES = ('publish', 'clock', 'the node\'s work', 'rclpy Python', 'executor 
 
 def categorise(frames: list[str]) -> str:
     """The category of one stack (outermost frame first)."""
-    spins = [i for i, f in enumerate(frames) if f.startswith('spin (furuta_ros_support')]
+    # the executor loop: ros_plumbing.spin_nodes (spin calls it)
+    spins = [i for i, f in enumerate(frames) if f.startswith('spin_nodes (furuta_ros_support')]
     if not spins:
         return 'other'
     inside = frames[spins[0] + 1:]

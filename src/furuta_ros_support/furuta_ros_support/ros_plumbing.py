@@ -318,20 +318,32 @@ def apply_realtime_priority(node: Node) -> None:
 
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
+    spin_nodes([node_factory], args)
+
+
+def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> None:
+    """:func:`spin` for several nodes in one process, on one executor (a composed graph).
+
+    The process takes the highest ``realtime_priority`` any of its nodes asks for.
+    """
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     try:
-        node = node_factory()
-        if node.has_parameter(REALTIME_PRIORITY.name):
-            apply_realtime_priority(node)
+        for factory in node_factories:
+            nodes.append(factory())
+        with_priority = [n for n in nodes if n.has_parameter(REALTIME_PRIORITY.name)]
+        if with_priority:
+            apply_realtime_priority(max(with_priority, key=lambda n: n.get_parameter(
+                REALTIME_PRIORITY.name).value))
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
