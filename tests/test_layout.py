@@ -125,10 +125,10 @@ def test_imports_inside_functions_count() -> None:
 
 
 def test_furuta_bench_is_split_by_role() -> None:
-    """At the top only the bench node and its sequencer; every subpackage says what it holds."""
+    """At the top only the nodes (bench, composed graph) and the sequencer; subpackages say what they hold."""
     root = SRC / 'furuta_bench' / 'furuta_bench'
     top = sorted(p.name for p in root.glob('*.py'))
-    assert top == ['__init__.py', 'bench_node.py', 'sequencer.py']
+    assert top == ['__init__.py', 'bench_node.py', 'composed_graph_node.py', 'sequencer.py']
     subpackages = sorted(p.parent.name for p in root.glob('*/__init__.py'))
     assert subpackages == ['analysis', 'bags', 'cli', 'sim']
     for name in subpackages:

@@ -10,7 +10,7 @@ import pathlib
 
 import yaml
 
-from furuta_bench.bench_parameters import SPECS as BENCH
+from furuta_bench.sequencer import BENCH_SPECS as BENCH
 from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
 from furuta_friction.friction_estimator_node import parameter_specs

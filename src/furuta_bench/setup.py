@@ -26,7 +26,7 @@ setup(
             'recorder = furuta_bench.bags.recorder_node:main',
             'player = furuta_bench.bags.player_node:main',
             'bench = furuta_bench.bench_node:main',
-            'composed_graph = furuta_bench.composed_graph:main',
+            'composed_graph = furuta_bench.composed_graph_node:main',
         ],
     },
 )

@@ -26,7 +26,6 @@ from rclpy.node import Node
 from furuta_bench import sequencer as seq
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.recorder_process import start_recorder, stop_recorder
-from furuta_bench.bench_parameters import SPECS
 from furuta_interfaces.msg import CycleMarker
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
@@ -50,7 +49,7 @@ class BenchNode(Node):
 
     def __init__(self) -> None:
         super().__init__('bench')
-        values = declare_read_only(self, SPECS)  # the plan is fixed once the bench runs
+        values = declare_read_only(self, seq.BENCH_SPECS)  # the plan is fixed once the bench runs
         self.sequencer = seq.sequencer_from_parameters(values)
         self.identifying = values['experiment'] != 'cycles'
         if self.identifying:

@@ -12,8 +12,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -21,10 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
     Parameter,
-    ParameterDescriptor,
     ParameterType,
     ParameterValue,
     SetParametersResult,
@@ -37,6 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from furuta_interfaces.msg import CycleMarker, FrictionEstimate, FurutaState
 
 from . import cdr, realtime
+from .parameter_spec import ParamSpec
 
 #: readers: reliable, depth 10: what the measured rates of the notes were taken with
 CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -48,55 +44,6 @@ PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
 #: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine
 SAMPLE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-
-@dataclasses.dataclass(frozen=True)
-class ParamSpec:
-    """One parameter: name, default, description and its allowed range or choices."""
-
-    name: str
-    default: Any
-    description: str
-    low: float | None = None
-    high: float | None = None
-    choices: Sequence[str] | None = None
-    read_only: bool = False  # read at start; ``param set`` is refused by rclpy itself
-
-    def descriptor(self) -> ParameterDescriptor:
-        """ParameterDescriptor with the range (ros2 param describe shows it)."""
-        d = ParameterDescriptor(name=self.name, description=self.description,
-                                read_only=self.read_only)
-        if self.choices:
-            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
-        elif self.low is not None and self.high is not None:
-            if isinstance(self.default, bool):
-                pass
-            elif isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
-                                                step=0)]
-            else:
-                d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
-                                                             to_value=float(self.high), step=0.0)]
-        if isinstance(self.default, float):
-            d.dynamic_typing = True  # `param set x 3400` sends an integer; accept it as a number
-        return d
-
-    def check(self, value: Any) -> str | None:
-        """Reason the value is refused, or None."""
-        if isinstance(self.default, bool) != isinstance(value, bool):
-            return f'{self.name} = {value!r}: must be {type(self.default).__name__}'
-        if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
-            if not isinstance(value, (int, float)):
-                return f'{self.name} = {value!r}: must be a number'
-            if not math.isfinite(value):
-                return f'{self.name} = {value!r}: must be finite'
-            if self.low is not None and value < self.low:
-                return f'{self.name} = {value!r}: must be >= {self.low}'
-            if self.high is not None and value > self.high:
-                return f'{self.name} = {value!r}: must be <= {self.high}'
-        if self.choices and value not in self.choices:
-            return f'{self.name} = {value!r}: must be one of {", ".join(self.choices)}'
-        return None
 
 
 class ParameterSnapshot:
