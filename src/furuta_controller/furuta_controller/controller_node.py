@@ -62,8 +62,8 @@ SPECS = [
 ]
 
 
-#: states received before the staleness watchdog arms
-ARM_AFTER_STATES = 100
+#: states received before the staleness watchdog arms, and its check interval [s]
+ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
 
 
 class ControllerNode(Node):
@@ -89,8 +89,8 @@ class ControllerNode(Node):
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
         # staleness over stale_periods, checked every 10 ms (a 1 kHz timer would compete with states)
-        self._staleness = StalenessWatchdog(0.01)
-        self.create_timer(0.01, self._watchdog)
+        self._staleness = StalenessWatchdog(WATCHDOG_S)
+        self.create_timer(WATCHDOG_S, self._watchdog)
         self.create_timer(0.1, self._publish_status)
 
     def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:

@@ -92,22 +92,27 @@ def reaction_compensation(x: np.ndarray, dv: np.ndarray) -> float:
 @njit
 def energy_law_torque(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray) -> float:
     """M_comp + M_add + M_prop of eqs. 3.3, 3.6, 3.9 and 3.11 (section 3.1.3) [Nm]."""
-    C1, C2, C3, J, R = dv[pk.C1], dv[pk.C2], dv[pk.C3], dv[pk.J], dv[pk.R]
     theta, theta_dot = x[2], x[3]
-    s, c = math.sin(theta), math.cos(theta)
-    det = C1 * (C1 * s * s + C3 + J) - (C2 * R * c) ** 2
+    det = inertia_determinant(theta, dv)
     pump = -sp[SW_K_LYA] * (swing_energy(theta, theta_dot, dv) - sp[SW_ENERGY_TARGET]) \
-        * theta_dot * c / det
-    return reaction_cancel_torque(x, dv) + pump + arm_dead_zone(x[0], phi_ref, sp)
+        * theta_dot * math.cos(theta) / det
+    return reaction_cancel_torque(x, dv, det) + pump + arm_dead_zone(x[0], phi_ref, sp)
 
 
 @njit
-def reaction_cancel_torque(x: np.ndarray, dv: np.ndarray) -> float:
-    """M_comp of eq. 3.3 plus the centrifugal part of M_add (3.6) [Nm]: the pendulum stops moving the arm."""
-    C1, C2, C3, J, R = dv[pk.C1], dv[pk.C2], dv[pk.C3], dv[pk.J], dv[pk.R]
-    s, c = math.sin(x[2]), math.cos(x[2])
-    det = C1 * (C1 * s * s + C3 + J) - (C2 * R * c) ** 2
-    return reaction_compensation(x, dv) - det / (C2 * R) * x[1] ** 2 * s
+def inertia_determinant(theta: float, dv: np.ndarray) -> float:
+    """The inertia matrix determinant of eqs. 2.25/2.26, ``C1 (C1 sin²θ + C3 + J) − (C2 R cos θ)²``."""
+    s, c = math.sin(theta), math.cos(theta)
+    return dv[pk.C1] * (dv[pk.C1] * s * s + dv[pk.C3] + dv[pk.J]) - (dv[pk.C2] * dv[pk.R] * c) ** 2
+
+
+@njit
+def reaction_cancel_torque(x: np.ndarray, dv: np.ndarray, det: float) -> float:
+    """M_comp of eq. 3.3 plus the centrifugal part of M_add (3.6) [Nm]: the pendulum stops moving the arm.
+
+    ``det`` is :func:`inertia_determinant` at θ = x[2].
+    """
+    return reaction_compensation(x, dv) - det / (dv[pk.C2] * dv[pk.R]) * x[1] ** 2 * math.sin(x[2])
 
 
 @njit
@@ -156,7 +161,7 @@ def swing_up_step(x: np.ndarray, phi_ref: float, dv: np.ndarray, sp: np.ndarray,
         state[SW_SIGN] = 1.0 if x[3] * math.cos(x[2]) >= 0.0 else -1.0
     torque = state[SW_SIGN] * sp[SW_EXCITE_TORQUE] + arm_dead_zone(x[0], phi_ref, sp)
     if sp[SW_ARM_LIMIT] > 0.0:  # the pendulum's reaction alone would swing the arm ±1.3 rad
-        torque += reaction_cancel_torque(x, dv)
+        torque += reaction_cancel_torque(x, dv, inertia_determinant(x[2], dv))
     return torque
 
 
