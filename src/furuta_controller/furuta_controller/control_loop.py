@@ -15,10 +15,10 @@ The node only converts messages and publishes what this returns.
 A sample whose other inputs (the friction estimate with ``friction_sync: same_stamp``, the
 observer's estimate) are not in when the next measured state arrives is dropped, and the new
 state is answered at once with the newest of each input (counted in :attr:`late_samples`):
-a command is never computed for a state older than the newest one. Waiting instead let a
-starved estimator's backlog through: on a loaded 2-core machine its estimates came 40-300 ms
-after their states, the controller answered those old states, and the plant applied commands
-200-300 ms old until the pendulum fell. In lockstep the plant waits for each command, so no
+a command is never computed for a state older than the newest one. Waiting would let a
+starved estimator's backlog through: on a loaded 2-core machine its estimates come 40-300 ms
+after their states, and answering those old states gives the plant commands 200-300 ms old,
+which drop the pendulum. In lockstep the plant waits for each command, so no
 state is ever superseded and every sample is exact.
 """
 

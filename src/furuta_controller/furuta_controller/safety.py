@@ -66,9 +66,9 @@ class StalenessWatchdog:
     A check more than twice ``check_interval_s`` after the previous one means this process was
     stalled itself: the inputs that came meanwhile are still queued behind the check, so it
     judges nothing and the next check, after the queue has drained, does. Judging at once
-    latched "no fresh state" after the controller's own 200 ms stall on a loaded 2-core
-    machine, with 200 states waiting in its queue, and dropped a pendulum the queue would have
-    held. A real loss of input trips as before, at the first on-time check past the limit.
+    would latch "no fresh state" after the controller's own 200 ms stall on a loaded 2-core
+    machine, with 200 states waiting in its queue, and drop a pendulum the queue would hold.
+    A real loss of input trips at the first on-time check past the limit.
     """
 
     def __init__(self, check_interval_s: float) -> None:

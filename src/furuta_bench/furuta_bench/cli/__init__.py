@@ -29,8 +29,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """Parser with every subcommand registered; with ``only``, just that one's module is imported.
 
     A subcommand's module may import the whole numerical stack (numpy, scipy, numba kernels):
-    importing all of them made ``furuta param get`` take 2.6-6 s on an idle 2-core machine and
-    20 s on a busy one, for a call whose own work is one service round trip.
+    importing all of them takes 1.6 s on an idle 2-core machine, several times a ``furuta param
+    get`` whose own work is one service round trip.
     """
     parser = argparse.ArgumentParser(
         prog='furuta', description='furuta_ws: friction-compensation experiments on a Furuta '
