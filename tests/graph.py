@@ -6,6 +6,7 @@ import os
 import pathlib
 import signal
 import subprocess
+import threading
 import time
 from collections.abc import Callable
 
@@ -79,3 +80,18 @@ def spin_until(node, condition: Callable[[], bool], timeout: float) -> bool:
         if condition():
             return True
     return False
+
+
+def read_lines_in_background(stream) -> list[str]:
+    """Lines of ``stream`` (stripped) appended to the returned list by a daemon thread until EOF.
+
+    Keeps a child's stdout pipe drained, so the child never blocks on a full pipe.
+    """
+    lines: list[str] = []
+
+    def pump() -> None:
+        for line in stream:
+            lines.append(line.strip())
+
+    threading.Thread(target=pump, daemon=True).start()
+    return lines

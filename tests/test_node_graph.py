@@ -8,13 +8,14 @@ import pathlib
 import signal
 import time
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from graph import Graph, spin_until  # noqa: E402
+from graph import Graph, read_lines_in_background, spin_until  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
@@ -241,15 +242,17 @@ def test_hw_bridge_reports_a_device_that_never_sends(
 
 def test_closed_loop_through_hw_bridge_and_the_emulated_device(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
-    """The closed loop on the device path: the pendulum stays up for 5 s.
+    """The closed loop on the device path: released, the pendulum stays up for 6 s.
 
-    device_emulator (the plant behind a pty, 500 Hz, released when the commands come) +
-    hw_bridge + observer + friction_estimator (LuGre) + controller, real time, at SCHED_FIFO 50
-    where the machine allows it. It held in 4 of 5 runs until the emulator loaded its plant
-    kernel at start: numba's first call (0.3 s) used to come at the release, and the emulator
-    then ran the missed periods back to back on a stale command. Since then it held in every run
-    here, with and without real-time priority (|θ| at most its initial 0.1 rad in 10 runs alone,
-    0.26 rad once inside the full suite).
+    device_emulator (the plant behind a pty, 500 Hz, held until 500 commands came, then
+    'released' on its stdout) + hw_bridge + observer + friction_estimator (LuGre) + controller,
+    real time, at SCHED_FIFO 50 where the machine allows it; the emulator at 60, above the loop,
+    as a device keeps its own time whatever the computer does. The clock starts at the release,
+    not at the first frame: the controller imports python-control for 5-15 s, and a window
+    counted from the first frame could end with the pendulum still held at θ0. The release
+    comes after 1 s of commands, as an operator lets go once the loop runs: in its first second
+    the controller, still being matched by the others' DDS endpoints, stalled for 280-530 ms
+    (measured per callback), and released after 0.1 s the pendulum fell in 1 of 18 runs.
     """
     thetas: list[tuple[float, float]] = []
     monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
@@ -258,18 +261,21 @@ def test_closed_loop_through_hw_bridge_and_the_emulated_device(
     T, RT = 'sample_time:=0.002', 'realtime_priority:=50'
     with Graph(ros_env, tmp_path) as graph:
         emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
-                                    '--theta0', '0.1', '--release-after', '50', '--link', str(link),
-                                    '--realtime-priority', '50')
+                                    '--theta0', '0.1', '--release-after', '500', '--link', str(link),
+                                    '--realtime-priority', '60')
         assert emulator.stdout.readline().startswith('/dev/pts/')
+        lines = read_lines_in_background(emulator.stdout)
         graph.start('furuta_controller', 'observer', T, RT)
         graph.start('furuta_friction', 'friction_estimator', T, 'model:=lugre_freidovich', RT)
         graph.start('furuta_controller', 'controller', T, 'friction_sync:=latest', RT)
         graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}', RT)
-        assert spin_until(monitor, lambda: len(thetas) > 100, 60), graph.logs()
-        # released after 50 commands: from then on the controller holds it
-        assert spin_until(monitor, lambda: thetas[-1][0] - thetas[100][0] > 6.0, 30), graph.logs()
-    late = [abs(th) for t, th in thetas if t > thetas[100][0] + 1.0]
-    print(f'hw loop: max |theta| {max(late):.3f}, last second {max(late[-500:]):.3f}')
-    # never fell: 0.100 (its start) in 10 runs alone, 0.263 once inside the full suite
-    assert late and max(late) < 0.5, (max(late), graph.logs())
-    assert max(late[-500:]) < 0.1  # and is held near upright at the end (0.002-0.016 seen)
+        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, graph.logs())
+        released = time.monotonic()
+        assert spin_until(monitor, lambda: thetas[-1][0] - released > 6.0, 30), graph.logs()
+    late = np.abs([th for t, th in thetas if t > released])
+    last_second = np.median(late[-500:])
+    print(f'hw loop: max |theta| {late.max():.3f}, median of the last second {last_second:.4f}; '
+          f'{lines[-1] if lines else "no emulator report"}')
+    assert late.max() < 0.5, (late.max(), lines, graph.logs())
+    # caught and held near upright; a pendulum still held would stay at θ0 = 0.100
+    assert last_second < 0.05, (last_second, lines, graph.logs())

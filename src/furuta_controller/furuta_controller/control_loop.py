@@ -158,3 +158,17 @@ class StampedControlLoop:
         if not finite:
             self.latch.trip('non-finite torque')
         return 0.0 if self.latch.active else torque
+
+
+def load_kernels() -> None:
+    """Compute one swing-up sample and one drive correction on throwaway objects.
+
+    numba loads even a cached kernel on its first call in a process: 0.45 s for the drive
+    correction in a fresh interpreter (10 µs after). The controller used to pay it on its first
+    state, at real-time priority, where it held a core from the other loop processes and, on
+    the device path, let the command stream lapse; a node calls this before it spins.
+    """
+    plant = FurutaParams()
+    law = SwingUpController(plant, design_lq(plant), SwingUpParams())
+    law.torque(np.array([0.0, 0.0, math.pi, 0.0]), np.zeros(4))
+    DriveCompensation(1.0, 0.0, 1e-3).step(0.0)

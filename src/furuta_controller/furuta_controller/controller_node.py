@@ -1,17 +1,16 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
 The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: for each
-sample it waits for the state it feeds back (measured, or the observer's per
-``observed``) and, with ``use_friction``, the friction estimate of the same stamp
-(``friction_sync: latest`` takes the newest estimate instead, one hop less in real time), until
-the next state comes (then that one is answered with the newest inputs: ``late_samples``); then
-``M = controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``, 0 = off), drive
-correction (``drive_gain``, ``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's stamp.
-Reference from /furuta/reference (zero if none). Safety: a NaN or infinite input, or no fresh
-state for ``stale_periods`` periods once the loop has run (100 states; not judged right after a
-stall of this process: ``own_stalls``), latches a fault: the output is zero (published every
-period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status goes to
-/furuta/status (diagnostic_msgs) at 10 Hz, with the law's ``phase``: excite, pump or balance.
+sample it waits for the state it feeds back (measured, or the observer's per ``observed``) and, with
+``use_friction``, the friction estimate of the same stamp (``friction_sync: latest`` takes the
+newest estimate instead, one hop less in real time), until the next state comes (then that one, with
+the newest inputs: ``late_samples``); then ``M = controller(x - x_ref) + F_F`` (section 3.1.3),
+low-pass (``filter_hz``, 0 = off), drive correction (``drive_gain``, ``drive_lag_s``), clamp to
+±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none). Safety:
+a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has run (100
+states; not judged right after a stall of this process: ``own_stalls``), latches a fault: the output
+is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the
+same way. Status goes to /furuta/status at 10 Hz, with the law's ``phase``: excite, pump or balance.
 """
 
 from __future__ import annotations
@@ -31,7 +30,7 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-from .control_loop import StampedControlLoop, build_settings
+from .control_loop import StampedControlLoop, build_settings, load_kernels
 from .safety import StalenessWatchdog
 
 SPECS = [
@@ -62,7 +61,8 @@ SPECS = [
 ]
 
 
-#: states received before the staleness watchdog arms, and its check interval [s]
+#: states received before the staleness watchdog arms, and its check interval [s] (staleness over
+#: stale_periods checked every 10 ms: a timer at the loop rate would compete with the states)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
 
 
@@ -74,6 +74,7 @@ class ControllerNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         self.loop = StampedControlLoop()
         self.latch = self.loop.latch
+        load_kernels()  # numba's first call (0.45 s) before the first state, not on it
         self._last_state_ns: int | None = None
         self._states_seen = 0
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
@@ -88,7 +89,6 @@ class ControllerNode(Node):
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
-        # staleness over stale_periods, checked every 10 ms (a 1 kHz timer would compete with states)
         self._staleness = StalenessWatchdog(WATCHDOG_S)
         self.create_timer(WATCHDOG_S, self._watchdog)
         self.create_timer(0.1, self._publish_status)

@@ -22,11 +22,12 @@ import pathlib
 import sys
 import time
 import tty
+from collections.abc import Callable
 
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant, load_kernels
-from furuta_ros_support.realtime import set_fifo_priority
+from furuta_ros_support.realtime import freeze_startup_objects, set_fifo_priority
 
 from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, volts_to_counts
 from .scaling import DeviceScaling
@@ -37,8 +38,10 @@ class DeviceEmulator:
 
     def __init__(self, fd: int, *, rate_hz: float = 1000.0, watchdog: float = 0.05,
                  x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0), release_after: int = 100,
-                 scaling: DeviceScaling | None = None) -> None:
+                 scaling: DeviceScaling | None = None,
+                 on_release: Callable[[], None] | None = None) -> None:
         self.fd = fd
+        self.on_release = on_release
         self.period = 1.0 / rate_hz
         self.watchdog = watchdog
         self.release_after = release_after
@@ -50,6 +53,10 @@ class DeviceEmulator:
         self.counts = 0
         self.last_command = -math.inf
         self.seq = 0
+        # timing the device itself cannot have: counted, so a run can tell its own stalls apart
+        self.periods = self.late_periods = self.watchdog_trips = 0
+        self.longest_lag_s = self.longest_command_gap_s = 0.0
+        self._tripped = False
         os.set_blocking(fd, False)
 
     def sensor_frame(self, flags: int) -> bytes:
@@ -77,25 +84,45 @@ class DeviceEmulator:
         for frame in self.parser.feed(data):
             if isinstance(frame, CommandFrame):
                 self.counts = frame.voltage if frame.flags & FLAG_ENABLE else 0
+                if self.commands_received >= self.release_after:
+                    self.longest_command_gap_s = max(self.longest_command_gap_s,
+                                                     now - self.last_command)
                 self.last_command = now
                 self.commands_received += 1
+                if self.commands_received == self.release_after and self.on_release:
+                    self.on_release()
         flags = 0
-        if now - self.last_command > self.watchdog:
+        released = self.commands_received >= self.release_after
+        tripped = now - self.last_command > self.watchdog
+        if tripped:
             self.counts, flags = 0, FLAG_WATCHDOG
-        if self.commands_received >= self.release_after:
+            self.watchdog_trips += released and not self._tripped
+        self._tripped = tripped
+        if released:
             self.plant.advance(self.scaling.command_to_torque(self.counts), self.period)
         try:
             os.write(self.fd, self.sensor_frame(flags))
         except (BlockingIOError, OSError):
             pass  # nobody reading: a real board drops frames as well
 
+    def timing_report(self) -> str:
+        """One line on the emulator's own timing and the command stream it saw."""
+        return (f'device_emulator: {self.periods} periods; after the release {self.late_periods} '
+                f'started over a period late, longest lag {self.longest_lag_s * 1e3:.1f} ms, '
+                f'longest command gap {self.longest_command_gap_s * 1e3:.1f} ms, '
+                f'{self.watchdog_trips} watchdog trips')
+
     def run(self, seconds: float = math.inf) -> None:
         """Real-time loop at the device rate (sleeps to the next period)."""
         start = time.monotonic()
         k = 0
-        while time.monotonic() - start < seconds:
-            self.step(time.monotonic())
-            k += 1
+        while (now := time.monotonic()) - start < seconds:
+            if self.commands_received >= self.release_after:  # held before: lateness is harmless
+                lag = now - (start + k * self.period)
+                self.late_periods += lag > self.period
+                self.longest_lag_s = max(self.longest_lag_s, lag)
+            self.step(now)
+            self.periods = k = k + 1
             delay = start + k * self.period - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
@@ -125,15 +152,19 @@ def main(argv: list[str] | None = None) -> int:
         link = pathlib.Path(args.link)
         link.unlink(missing_ok=True)
         link.symlink_to(device)
-    print(device, flush=True)  # the first line, always: callers read the device from it
+    # the first line, always: callers read the device from it; 'released' follows at the release
+    print(device, flush=True)
     if report.refused:
         print(f'device_emulator: {report.message()}', file=sys.stderr)
     emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
-                              x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after)
+                              x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
+                              on_release=lambda: print('released', flush=True))
+    freeze_startup_objects()
     try:
         emulator.run()
     except KeyboardInterrupt:
         pass
+    print(emulator.timing_report(), flush=True)
     return 0
 
 

@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -28,6 +29,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from furuta_interfaces.msg import CycleMarker, FrictionEstimate, FurutaState
 
@@ -263,6 +265,16 @@ def apply_realtime_priority(node: Node) -> None:
         node.get_logger().info(report.message())
 
 
+class _StopSignal:
+    """A signal handler that only records the signal; the spin loop looks at it between callbacks."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.received = signum
+
+
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
     spin_nodes([node_factory], args)
@@ -271,9 +283,15 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> Non
 def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> None:
     """:func:`spin` for several nodes in one process, on one executor (a composed graph).
 
-    The process takes the highest ``realtime_priority`` any of its nodes asks for.
+    The process takes the highest ``realtime_priority`` any of its nodes asks for. SIGINT and
+    SIGTERM end the spin between two callbacks, never inside one: rclpy's own handlers shut the
+    context down at once, and a callback still running then failed on its next publish (logged
+    as FATAL "Exception in 'timers' callback ... publisher's context is invalid").
     """
-    rclpy.init(args=args)
+    stop = _StopSignal()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, stop)
     nodes: list[Node] = []
     try:
         for factory in node_factories:
@@ -286,7 +304,8 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
-        while rclpy.ok():
+        realtime.freeze_startup_objects()  # no full collection of the imports inside the loop
+        while rclpy.ok() and stop.received is None:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
