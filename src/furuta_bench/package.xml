@@ -19,6 +19,9 @@
   <exec_depend>furuta_controller</exec_depend>
   <exec_depend>furuta_plant_sim</exec_depend>
   <exec_depend>furuta_friction</exec_depend>
+  <exec_depend>furuta_hw_bridge</exec_depend>
+  <!-- the launch files (share/furuta_bench/launch) on a stock Jazzy -->
+  <exec_depend>ros2launch</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -19,9 +19,9 @@ print("loaded:" + ",".join(m for m in heavy if m in sys.modules))
 '''
 
 
-@pytest.mark.parametrize('argv', [['param', '--help'], ['run', '--help']])
-def test_param_and_run_do_not_import_the_numerical_stack(argv: list[str]) -> None:
-    """`furuta param get` and `furuta run` start without numpy, scipy, numba or the runner.
+@pytest.mark.parametrize('argv', [['param', '--help'], ['run', '--help'], ['launch', '--help']])
+def test_param_run_and_launch_do_not_import_the_numerical_stack(argv: list[str]) -> None:
+    """`furuta param get`, `run` and `launch` start without numpy, scipy, numba or the runner.
 
     Importing every subcommand's module made a `furuta param get` take 2.6-6 s idle, 20 s busy.
     """

@@ -13,6 +13,7 @@ import sys
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'run': ('furuta_bench.cli.run', 'start an executable of a package, the way `ros2 run` does'),
+    'launch': ('furuta_bench.cli.launch', "run a package's YAML launch file, as `ros2 launch` does"),
     'sim': ('furuta_bench.cli.sim', 'run a scenario on the fast lockstep runner, record a bag'),
     'sweep': ('furuta_bench.cli.sweep', 'run many scenarios in parallel, one bag and JSON each'),
     'param': ('furuta_bench.cli.param', 'get, set, list parameters of a running node (as ros2 param)'),

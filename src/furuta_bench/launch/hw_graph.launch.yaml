@@ -1,0 +1,20 @@
+# The hardware graph: hw_bridge on the interface board's serial port instead of plant_sim, with
+# observer, friction_estimator and controller in real time (docs/node_graph.md).
+#   ros2 launch furuta_bench hw_graph.launch.yaml port:=/dev/ttyUSB0 realtime_priority:=50
+launch:
+- arg: {name: port, default: /dev/ttyUSB0, description: 'serial device of the interface board'}
+- arg: {name: model, default: none, description: 'friction model of the estimator (furuta_friction.MODEL_NAMES)'}
+- arg: {name: sample_time, default: '0.002', description: 'the loop period [s]: the board sends a frame every period'}
+- arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling)'}
+- arg: {name: friction_sync, default: latest, description: 'same_stamp or latest (one hop less in real time)'}
+- let: {name: lockstep, value: 'false'}
+- node:
+    pkg: furuta_hw_bridge
+    exec: hw_bridge
+    name: hw_bridge
+    on_exit: shutdown
+    param:
+    - {name: port, value: $(var port)}
+    - {name: realtime_priority, value: $(var realtime_priority)}
+- include:
+    file: $(find-pkg-share furuta_bench)/launch/loop.launch.yaml

@@ -1,0 +1,23 @@
+# The simulated graph: plant_sim, observer, friction_estimator, controller (docs/node_graph.md).
+#   ros2 launch furuta_bench sim_graph.launch.yaml model:=lugre_freidovich lockstep:=true
+#   furuta launch furuta_bench sim_graph.launch.yaml model:=lugre_freidovich lockstep:=true
+launch:
+- arg: {name: model, default: none, description: 'friction model of the estimator (furuta_friction.MODEL_NAMES), switchable live with a parameter set'}
+- arg: {name: lockstep, default: 'false', description: 'true: plant_sim steps on each command and publishes /clock (exact, as fast as the machine goes); false: real time'}
+- arg: {name: rate_hz, default: '1000.0', description: 'plant_sim control periods per second'}
+- arg: {name: sample_time, default: '0.001', description: 'the loop period of observer, estimator and controller [s]: 1 / rate_hz'}
+- arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling; ignored in lockstep)'}
+- arg: {name: friction_sync, default: same_stamp, description: 'same_stamp: the controller waits for the estimate of each state; latest: takes the newest'}
+- let: {name: clock_mode, value: lockstep, if: $(var lockstep)}
+- let: {name: clock_mode, value: realtime, unless: $(var lockstep)}
+- node:
+    pkg: furuta_plant_sim
+    exec: plant_sim
+    name: plant_sim
+    on_exit: shutdown
+    param:
+    - {name: clock_mode, value: $(var clock_mode)}
+    - {name: rate_hz, value: $(var rate_hz)}
+    - {name: realtime_priority, value: $(var realtime_priority)}
+- include:
+    file: $(find-pkg-share furuta_bench)/launch/loop.launch.yaml

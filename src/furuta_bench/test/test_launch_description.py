@@ -1,0 +1,125 @@
+"""The YAML launch subset: the project's launch files read into nodes; everything else refused by name."""
+
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+from furuta_bench.launching.description import (
+    LaunchFileError,
+    load_launch_file,
+    parse_launch_arguments,
+)
+
+LAUNCH = pathlib.Path(__file__).resolve().parents[1] / 'launch'
+
+
+def share(package: str) -> pathlib.Path:
+    """$(find-pkg-share) over the source tree: furuta_bench's launch folder is here."""
+    if package == 'furuta_bench':
+        return LAUNCH.parent
+    raise LaunchFileError(f'$(find-pkg-share {package}): package {package!r} not found')
+
+
+def load(name: str, **arguments: str):
+    """The launch file ``name`` of furuta_bench with ``arguments``."""
+    return load_launch_file(LAUNCH / name, arguments, find_share=share)
+
+
+def params(plan, executable: str) -> dict[str, str]:
+    """The one ``executable``'s parameters, name -> YAML text."""
+    (node,) = [n for n in plan.nodes if n.executable == executable]
+    return dict(node.params)
+
+
+def test_the_simulated_graph_in_lockstep() -> None:
+    """lockstep:=true: plant_sim on lockstep, the controller on /clock, every node ends the launch."""
+    plan = load('sim_graph.launch.yaml', model='lugre_freidovich', lockstep='true')
+    assert [n.executable for n in plan.nodes] == ['plant_sim', 'observer', 'friction_estimator',
+                                                   'controller']
+    assert params(plan, 'plant_sim')['clock_mode'] == 'lockstep'
+    assert params(plan, 'controller')['use_sim_time'] == 'true'
+    assert params(plan, 'friction_estimator')['model'] == 'lugre_freidovich'
+    assert all(n.shutdown_on_exit for n in plan.nodes)  # a loop node that ends ends the launch
+    plant = plan.nodes[0]
+    assert plant.arguments()[:3] == ['--ros-args', '-r', '__node:=plant_sim']
+    assert '-p' in plant.arguments() and 'clock_mode:=lockstep' in plant.arguments()
+
+
+def test_real_time_is_the_default() -> None:
+    """Without arguments: real time."""
+    plan = load('sim_graph.launch.yaml')
+    assert params(plan, 'plant_sim')['clock_mode'] == 'realtime'
+    assert params(plan, 'controller')['use_sim_time'] == 'false'
+
+
+@pytest.mark.parametrize('graph, first, own_argument', [('sim', 'plant_sim', 'lockstep'),
+                                                        ('hw', 'hw_bridge', 'port')])
+def test_the_bench_includes_either_graph(graph: str, first: str, own_argument: str) -> None:
+    """graph:=sim|hw includes that graph's file; the bench comes last."""
+    plan = load('bench.launch.yaml', graph=graph, cycles='[zero]', record_bag='')
+    assert plan.nodes[0].executable == first
+    assert plan.nodes[-1].executable == 'bench'
+    bench = params(plan, 'bench')
+    assert bench['cycles'] == '[zero]'
+    assert bench['record_bag'] == "''"  # the empty string, not YAML's null
+    assert own_argument in plan.declared  # the included file's arguments are the launch's
+
+
+def test_the_hardware_graph_takes_the_port() -> None:
+    """Port and realtime_priority reach hw_bridge; the controller on wall time."""
+    plan = load('hw_graph.launch.yaml', port='/dev/ttyACM3', realtime_priority='50')
+    assert params(plan, 'hw_bridge') == {'port': '/dev/ttyACM3', 'realtime_priority': '50'}
+    assert params(plan, 'controller')['use_sim_time'] == 'false'
+
+
+def write(tmp_path: pathlib.Path, text: str) -> pathlib.Path:
+    """A launch file in ``tmp_path`` with ``text``."""
+    path = tmp_path / 'x.launch.yaml'
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize('text, arguments, message', [
+    ('launch:\n- node: {pkg: a, exec: b, colour: red}\n', {}, 'unknown key colour'),
+    ('launch:\n- group: {}\n', {}, "unknown action 'group'"),
+    ('launch:\n- arg: {name: port}\n', {}, "missing argument 'port' (give port:=VALUE)"),
+    ('launch:\n- arg: {name: a, default: x}\n', {'b': '1'}, 'no argument b (declared: a)'),
+    ('launch:\n- node: {pkg: $(find-pkg-share nope), exec: b}\n', {}, "package 'nope' not found"),
+    ('launch:\n- node: {pkg: $(env HOME), exec: b}\n', {}, 'unknown substitution $(env HOME)'),
+    ('launch:\n- node: {pkg: a, exec: b, if: maybe}\n', {}, "'maybe' is not a boolean"),
+    ('launch:\n- node: {pkg: a, exec: b, on_exit: restart}\n', {}, "on_exit = 'restart'"),
+    ('launch:\n- node: {pkg: a, exec: b, respawn_delay: -1}\n', {}, "respawn_delay = '-1'"),
+    ('launch:\n- node: {exec: b}\n', {}, "missing key 'pkg'"),
+    ('launch:\n- node: {pkg: a, exec: b, param: [{name: x}]}\n', {}, 'each param needs name and value'),
+    ('nodes: []\n', {}, 'expected one key `launch`'),
+])
+def test_refusals_name_what_is_wrong(tmp_path: pathlib.Path, text: str, arguments: dict,
+                                     message: str) -> None:
+    """Each refusal is one line naming the key, action, argument, substitution or value."""
+    with pytest.raises(LaunchFileError) as refused:
+        load_launch_file(write(tmp_path, text), arguments, find_share=share)
+    assert message in str(refused.value)
+    assert '\n' not in str(refused.value)  # one line
+
+
+def test_conditions_and_let(tmp_path: pathlib.Path) -> None:
+    """if/unless take booleans, let sets a value, args go before any --ros-args."""
+    path = write(tmp_path, 'launch:\n'
+                 '- arg: {name: view, default: "false"}\n'
+                 '- let: {name: who, value: rsp}\n'
+                 '- node: {pkg: robot_state_publisher, exec: $(var who), if: $(var view)}\n'
+                 '- node: {pkg: a, exec: b, unless: $(var view), respawn: "true", args: "--rate 5"}\n')
+    (node,) = load_launch_file(path, {}, find_share=share).nodes
+    assert node.respawn and node.arguments() == ['--rate', '5']  # no --ros-args when none needed
+    both = load_launch_file(path, {'view': 'true'}, find_share=share).nodes
+    assert [n.executable for n in both] == ['rsp']
+
+
+def test_command_line_arguments() -> None:
+    """name:=value items; anything else refused with its text."""
+    assert parse_launch_arguments(['model:=dahl', 'cycles:=[zero, step]']) == {
+        'model': 'dahl', 'cycles': '[zero, step]'}
+    with pytest.raises(LaunchFileError, match="'model=dahl': expected name:=value"):
+        parse_launch_arguments(['model=dahl'])

@@ -1,0 +1,140 @@
+"""`furuta launch` on the project's launch files: the bench completes, Ctrl-C and killed nodes."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from graph import FURUTA, read_lines_in_background  # noqa: E402
+
+from furuta_bench.analysis.score import score_bag  # noqa: E402
+
+
+def launch(env: dict[str, str], log_dir: pathlib.Path, *args: str) -> subprocess.Popen:
+    """`furuta launch ARGS` with its output on a pipe, in a session of its own."""
+    return subprocess.Popen([str(FURUTA), 'launch', *args, '--log-dir', str(log_dir)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+def started_pids(lines: list[str]) -> dict[str, list[int]]:
+    """Label -> pids, from the launcher's 'X started (pid N)' reports."""
+    pids: dict[str, list[int]] = {}
+    for line in lines:
+        if match := re.fullmatch(r'\[launch\] (\S+) started \(pid (\d+)\)', line):
+            pids.setdefault(match.group(1), []).append(int(match.group(2)))
+    return pids
+
+
+def alive(pid: int) -> bool:
+    """True while a process of that pid exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def wait_for(condition, timeout_s: float) -> bool:
+    """Poll ``condition`` every 0.1 s for up to ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """bench.launch.yaml (including sim_graph.launch.yaml): one zero window, recorded, then the end."""
+    bag = tmp_path / 'bag'
+    proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'bench.launch.yaml', 'lockstep:=true',
+                  'model:=lugre_freidovich', 'cycles:=[zero]', 'schemes:=[lugre_freidovich]',
+                  'duration_s:=2.0', 'settle_s:=0.5', f'record_bag:={bag}')
+    lines = read_lines_in_background(proc.stdout)
+    try:
+        code = proc.wait(timeout=240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert code == 0, '\n'.join(lines[-60:])
+    pids = started_pids(lines)
+    assert sorted(pids) == ['bench', 'controller', 'friction_estimator', 'observer', 'plant_sim']
+    assert any('bench (pid' in line and 'ended: exit code 0' in line for line in lines)
+    assert not [p for ps in pids.values() for p in ps if alive(p)]  # none left behind
+    (window,) = score_bag(bag)
+    assert window.cycle == 'zero' and window.scheme == 'lugre_freidovich'
+    assert window.Q11 < 0.05  # held upright through the window
+    assert any(line.startswith('[bench] ') for line in lines)  # output prefixed by name
+
+
+def test_ctrl_c_stops_every_node(ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """SIGINT to the launcher (a terminal's Ctrl-C): every node it started is gone, exit 0."""
+    proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'sim_graph.launch.yaml',
+                  'lockstep:=true')
+    lines = read_lines_in_background(proc.stdout)
+    try:
+        assert wait_for(lambda: len(started_pids(lines)) == 4, 60), lines
+        time.sleep(10.0)  # past their imports (5-8 s here): up and spinning
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole foreground group
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    pids = [p for ps in started_pids(lines).values() for p in ps]
+    assert len(pids) == 4 and not [p for p in pids if alive(p)], lines
+    assert code == 0, lines[-30:]
+    assert any('shutting down: SIGINT' in line for line in lines)
+
+
+def test_a_killed_node_is_reported_respawned_where_asked_and_ends_the_launch_where_not(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """SIGKILL: reported by name; the respawn node comes back, the other ends the launch with 1."""
+    spec = tmp_path / 'two.launch.yaml'
+    spec.write_text('launch:\n'
+                    '- node: {pkg: furuta_controller, exec: observer, name: observer, '
+                    'respawn: "true", respawn_delay: 0.5}\n'
+                    '- node: {pkg: furuta_friction, exec: friction_estimator, '
+                    'name: friction_estimator, on_exit: shutdown}\n')
+    proc = launch(ros_env, tmp_path / 'logs', str(spec))
+    lines = read_lines_in_background(proc.stdout)
+    try:
+        assert wait_for(lambda: len(started_pids(lines)) == 2, 60), lines
+        (observer,) = started_pids(lines)['observer']
+        os.kill(observer, signal.SIGKILL)
+        assert wait_for(lambda: len(started_pids(lines).get('observer', [])) == 2, 30), lines
+        assert f'[launch] observer (pid {observer}) ended: killed by SIGKILL' in lines
+        (estimator,) = started_pids(lines)['friction_estimator']
+        os.kill(estimator, signal.SIGKILL)
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert f'[launch] friction_estimator (pid {estimator}) ended: killed by SIGKILL' in lines
+    assert code == 1  # a node that was not respawned died: the launch failed
+    assert not [p for ps in started_pids(lines).values() for p in ps if alive(p)], lines
+
+
+@pytest.mark.parametrize('args, message', [
+    (['furuta_bench', 'nope.launch.yaml'], "no launch file 'nope.launch.yaml' in package "
+                                           "'furuta_bench'; found: bench.launch.yaml"),
+    (['no_such_pkg', 'x.launch.yaml'], "package 'no_such_pkg' not found"),
+    (['furuta_bench', 'sim_graph.launch.yaml', 'modle:=dahl'], 'no argument modle'),
+    (['furuta_bench', 'hw_graph.launch.yaml', 'port'], "launch argument 'port': expected name:=value"),
+])
+def test_refusals_are_one_line(ros_env: dict[str, str], tmp_path: pathlib.Path, args: list[str],
+                               message: str) -> None:
+    """A missing file, an unknown package, an undeclared or malformed argument: exit 2, one line."""
+    done = subprocess.run([str(FURUTA), 'launch', *args], env=ros_env, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
