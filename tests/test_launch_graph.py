@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import re
@@ -74,6 +75,11 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     (window,) = score_bag(bag)
     assert window.cycle == 'zero' and window.scheme == 'lugre_freidovich'
     assert window.Q11 < 0.05  # held upright through the window
+    # the bench scored its own bag with the same code, beside it, and logged the table
+    (own,) = json.loads(bag.with_name('bag.score.json').read_text())['windows']
+    assert own['Q11'] == window.Q11 and bag.with_name('bag.q11.png').is_file()
+    assert any(line.startswith('[bench] ') and 'lugre_freidovich' in line and 'e-' in line
+               for line in lines), lines[-30:]
     assert any(line.startswith('[bench] ') for line in lines)  # output prefixed by name
 
 

@@ -17,4 +17,5 @@ bench:
     k_u: 10.96  # identification: voltage constant for P control [V/Nm] [0.01 .. 1000.0]
     record_bag: ''  # bag directory to record the run into ("" = do not record)
     shutdown_when_done: true  # exit after the last window
+    score_bags: ''  # bags to score instead of running the plan, separated by ":" ("": run it; the bag it records is scored at its end, score.json and the Q11 plot beside the bag)
     wait_for_catch: false  # start the plan once the controller reports the balance phase on /furuta/status (a swing-up stays out of the windows)

@@ -5,7 +5,9 @@ Publishes /furuta/reference for the cycle in progress (zero, step, chirp; sectio
 friction model as ``ros2 param set /friction_estimator model ...`` does and waits for the answer
 (a refused scheme's runs are skipped and logged). Its clock is the stamp of
 /furuta/measured_state: the same against plant_sim (real time or lockstep) and the device. With
-``record_bag`` it starts a recorder (its own process, crash-safe) and closes it at the end. The
+``record_bag`` it starts a recorder (its own process, crash-safe), closes it at the end and
+scores the bag as ``furuta score`` does: the table in its log, ``<bag>.score.json`` and
+``<bag>.q11.png`` beside it; ``score_bags`` scores given bags instead of running the plan. The
 plan is fixed at start: its parameters are read-only.
 
 With ``experiment`` an identification experiment (ramp, constant, presliding, p_oscillation,
@@ -24,6 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from furuta_bench import sequencer as seq
+from furuta_bench.analysis.score import bench_report
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.recorder_process import start_recorder, stop_recorder
 from furuta_interfaces.msg import CycleMarker
@@ -43,7 +46,6 @@ from furuta_ros_support.ros_plumbing import (
 DRAIN_S = 1.0
 
 
-
 class BenchNode(Node):
     """Adapter: state stamps in, the sequencer, reference/markers/parameter calls out."""
 
@@ -59,19 +61,27 @@ class BenchNode(Node):
         self._reference = StatePublisher(self, '/furuta/reference')
         self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', CONTRACT_QOS)
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
-        self._recorder = start_recorder(values['record_bag'], CONTRACT) if values['record_bag'] else None
+        self._bag, scoring = values['record_bag'], values['score_bags']
+        self._recorder = start_recorder(self._bag, CONTRACT) if self._bag and not scoring else None
         self._ready = False
         # a swing-up must be caught before the first window (the controller's status says when)
         self._caught = not values['wait_for_catch']
         if not self._caught:
             subscribe_controller_phase(self, self._on_phase)
-        self._last_t = 0
-        self._finished = False
+        self._last_t, self._finished = 0, False
+        if scoring:  # nothing to run: score the bags, then close
+            self._report(scoring.split(':'))
+            self._drain = self.create_timer(0.01, self._close)
+            return
         # the newest states, not every one: the reference must keep up with a lockstep loop (a
         # 1000-deep queue let it fall behind and the arm followed a late step); a lost state
         # cannot stretch a window, since END is stamped START + duration_s
         subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, CONTRACT_QOS)
         self.get_logger().info(f'bench: {len(self.sequencer.plan)} windows of {values["duration_s"]} s')
+
+    def _report(self, bags: list[str]) -> None:
+        for line in bench_report(bags):
+            self.get_logger().info(line)
 
     def _on_state(self, t: int, x: tuple[float, float, float, float]) -> None:
         self._last_t = t
@@ -123,7 +133,9 @@ class BenchNode(Node):
 
     def _close(self) -> None:
         self._drain.cancel()
-        stop_recorder(self._recorder)
+        if self._recorder is not None:  # the bag is closed once the recorder has exited
+            stop_recorder(self._recorder)
+            self._report([self._bag])
         if self.shutdown_when_done:
             rclpy.try_shutdown()
 

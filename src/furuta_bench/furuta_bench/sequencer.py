@@ -281,6 +281,9 @@ BENCH_SPECS = [
     ParamSpec('k_u', 10.96, 'identification: voltage constant for P control [V/Nm]', 0.01, 1000.0),
     ParamSpec('record_bag', '', 'bag directory to record the run into ("" = do not record)'),
     ParamSpec('shutdown_when_done', True, 'exit after the last window'),
+    ParamSpec('score_bags', '', 'bags to score instead of running the plan, separated by ":" '
+              '("": run it; the bag it records is scored at its end, score.json and the Q11 plot '
+              'beside the bag)'),
     ParamSpec('wait_for_catch', False, 'start the plan once the controller reports the balance '
               'phase on /furuta/status (a swing-up stays out of the windows)'),
 ]

@@ -63,6 +63,26 @@ def test_repeats_give_eq_3_21_statistics_and_the_t_test_separates_schemes(
     assert 'lugre_freidovich' in table and 'vs none' in table
 
 
+def test_the_bench_report_scores_as_furuta_score_and_writes_beside_the_bag(
+        tmp_path: pathlib.Path) -> None:
+    """bench_report: the same Q11 as score_bag, the table's lines, score.json and the plot beside."""
+    bag, q = sim_bag(tmp_path, 'run', 'lugre_freidovich', 'step', 0)
+    lines = score.bench_report([str(bag)])
+    assert f'score {bag}:' in lines and any('lugre_freidovich' in line for line in lines)
+    summary = json.loads((tmp_path / 'run.score.json').read_text())
+    (window,) = summary['windows']
+    np.testing.assert_allclose(window['Q11'], q[0, 0], rtol=1e-12)
+    assert (tmp_path / 'run.q11.png').stat().st_size > 1000
+    assert sorted(p.name for p in bag.iterdir()) == sorted(  # nothing added inside the bag
+        p.name for p in bag.iterdir() if not p.name.endswith(('.json', '.png')))
+    broken = tmp_path / 'not_a_bag'
+    broken.mkdir()
+    lines = score.bench_report([str(broken)])
+    assert any(line.startswith(f'score {broken}: ') for line in lines)  # named, not raised
+    assert json.loads((tmp_path / 'not_a_bag.score.json').read_text())['windows'] == []
+    assert not (tmp_path / 'not_a_bag.q11.png').exists()
+
+
 def test_window_pairing_reports_what_does_not_pair() -> None:
     """END without START, START without END, a repeated START: each one line, the rest paired."""
     def m(t: float, event: int, repeat: int = 0) -> dict:

@@ -268,3 +268,59 @@ def plot_groups(groups: list[GroupScore], path: str | pathlib.Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+@dataclasses.dataclass
+class ScoreReport:
+    """Everything ``furuta score`` and the bench report about a set of bags."""
+
+    windows: list[WindowScore]
+    groups: list[GroupScore]
+    tests: list[Comparison]
+    problems: list[str]
+
+    def table(self) -> str:
+        """The per-cycle table (:func:`format_table`)."""
+        return format_table(self.groups, self.tests)
+
+    def mapping(self) -> dict:
+        """The JSON summary (:func:`to_mapping`)."""
+        return to_mapping(self.windows, self.groups, self.tests, self.problems)
+
+
+def score_bags(paths: list[str | pathlib.Path], *, state_topic: str = STATE_TOPIC) -> ScoreReport:
+    """Score every window of every bag, group by cycle and scheme, compare the schemes."""
+    problems: list[str] = []
+    windows = [w for path in paths for w in score_bag(path, state_topic=state_topic,
+                                                      problems=problems)]
+    groups = group_scores(windows)
+    return ScoreReport(windows, groups, comparisons(groups), problems)
+
+
+def write_beside(report: ScoreReport, bag: str | pathlib.Path) -> list[pathlib.Path]:
+    """``<bag>.score.json`` and the Q11 plot ``<bag>.q11.png`` next to the bag directory.
+
+    Beside it, not inside: a rosbag2 directory holds what its metadata lists. The plot only when
+    something was scored. Returns the files written.
+    """
+    import json
+    bag = pathlib.Path(bag)
+    json_path = bag.with_name(bag.name + '.score.json')
+    json_path.write_text(json.dumps(report.mapping(), indent=1) + '\n')
+    written = [json_path]
+    if report.groups:
+        plot_groups(report.groups, bag.with_name(bag.name + '.q11.png'))
+        written.append(bag.with_name(bag.name + '.q11.png'))
+    return written
+
+
+def bench_report(bags: list[str]) -> list[str]:
+    """Score ``bags`` and write each one's files beside it; the lines the bench logs."""
+    lines: list[str] = []
+    for bag in bags:
+        report = score_bags([bag])
+        lines += [f'score {bag}: {p}' for p in report.problems]
+        if report.windows:
+            lines += [f'score {bag}:', *report.table().splitlines()]
+        lines += [f'score written: {p}' for p in write_beside(report, bag)]
+    return lines

@@ -28,23 +28,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Score, print, plot."""
-    problems: list[str] = []
-    windows = []
-    for path in args.bags:
-        windows.extend(score.score_bag(path, state_topic=args.state_topic, problems=problems))
-    for p in problems:
+    report = score.score_bags(args.bags, state_topic=args.state_topic)
+    for p in report.problems:
         print(f'furuta score: {p}', file=sys.stderr)
-    if not windows:
+    if not report.windows:
         print('furuta score: nothing could be scored', file=sys.stderr)
         return 2
-    groups = score.group_scores(windows)
-    tests = score.comparisons(groups)
     if args.json:
-        json.dump(score.to_mapping(windows, groups, tests, problems), sys.stdout, indent=1)
+        json.dump(report.mapping(), sys.stdout, indent=1)
         print()
     else:
-        print(score.format_table(groups, tests))
+        print(report.table())
     if args.plot:
-        score.plot_groups(groups, args.plot)
+        score.plot_groups(report.groups, args.plot)
         print(f'furuta score: plot written to {args.plot}', file=sys.stderr)
-    return 1 if problems else 0
+    return 1 if report.problems else 0
