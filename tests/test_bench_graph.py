@@ -6,6 +6,7 @@ import os
 import pathlib
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -23,6 +24,7 @@ from furuta_bench.bags import (
 )
 from furuta_bench.sim.lockstep import simulate  # noqa: E402
 from furuta_bench.sim.scenario import Scenario  # noqa: E402
+from furuta_ros_support import cdr  # noqa: E402
 
 
 def start_recorder(graph: Graph, out: pathlib.Path, *topics: str) -> subprocess.Popen:
@@ -72,6 +74,38 @@ def test_bench_runs_cycles_on_the_lockstep_graph_switches_models_and_records(
     assert all(w.Q11 < 0.5 * (np.pi / 4) ** 2 for w in windows), [w.Q11 for w in windows]
     _, x = bagread.furuta_states(b.topics['/furuta/measured_state'])
     assert np.max(np.abs(x[:, 2])) < 0.3
+
+
+MARKER_PUBLISHER = pathlib.Path(__file__).parent / 'helpers' / 'marker_publisher.py'
+
+
+def test_a_recorder_started_after_the_markers_were_published_still_records_them(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """The bench's markers are transient local: a recorder that matches late gets them all.
+
+    The writer sees a new reader before the reader has matched the writer, so the bench's first
+    START can go out in that gap; published volatile it was lost (a CI run scored no window).
+    Here both markers are out before the recorder exists: the bag must still hold the pair.
+    """
+    out = tmp_path / 'late'
+    with Graph(ros_env, tmp_path) as graph:
+        publisher = subprocess.Popen([sys.executable, str(MARKER_PUBLISHER)], env=ros_env,
+                                     stdout=subprocess.PIPE, text=True, start_new_session=True)
+        graph.procs.append(publisher)
+        assert publisher.stdout.readline().strip() == 'published'
+        rec = start_recorder(graph, out, '/furuta/cycle')
+        def recorded() -> int:  # segments are committed while it runs
+            if not (out / 'metadata.yaml').exists():
+                return 0
+            return len(anyreader_payloads(out).get('/furuta/cycle', []))
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and recorded() < 2:
+            time.sleep(0.2)
+        time.sleep(1.0)  # nothing more arrives: the history holds two
+        os.killpg(rec.pid, signal.SIGINT)
+        assert rec.wait(timeout=30) == 0
+    markers = [cdr.decode_cycle_marker(raw) for _, raw in anyreader_payloads(out).get('/furuta/cycle', [])]
+    assert [(m['event'], m['stamp_ns']) for m in markers] == [(0, 10**9), (1, 3 * 10**9)]
 
 
 def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(

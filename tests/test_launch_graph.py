@@ -72,7 +72,10 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     assert sorted(pids) == ['bench', 'controller', 'friction_estimator', 'observer', 'plant_sim']
     assert any('bench (pid' in line and 'ended: exit code 0' in line for line in lines)
     assert not [p for ps in pids.values() for p in ps if alive(p)]  # none left behind
-    (window,) = score_bag(bag)
+    problems: list[str] = []
+    windows = score_bag(bag, problems=problems)
+    assert len(windows) == 1, (problems, lines[-40:])
+    (window,) = windows
     assert window.cycle == 'zero' and window.scheme == 'lugre_freidovich'
     assert window.Q11 < 0.05  # held upright through the window
     # the bench scored its own bag with the same code, beside it, and logged the table

@@ -13,9 +13,8 @@ plan is fixed at start: its parameters are read-only.
 With ``experiment`` an identification experiment (ramp, constant, presliding, p_oscillation,
 velocity; chapter 4) the bench drives /furuta/arm_torque itself, one run per entry of ``levels``
 and repeat, against plant_sim with ``pendulum:=detached`` or the device without its pendulum;
-the markers carry the kind and level, for ``furuta identify BAG``.
-
-The sequences are :mod:`furuta_bench.sequencer`'s (pure, tested alone).
+the markers carry the kind and level, for ``furuta identify BAG``. The sequences are
+:mod:`furuta_bench.sequencer`'s (pure, tested alone).
 """
 
 from __future__ import annotations
@@ -32,6 +31,7 @@ from furuta_bench.bags.recorder_process import start_recorder, stop_recorder
 from furuta_interfaces.msg import CycleMarker
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
+    MARKER_QOS,
     StatePublisher,
     TorquePublisher,
     cycle_marker_message,
@@ -59,7 +59,7 @@ class BenchNode(Node):
         self._stamps = seq.MarkerStamps(self.sequencer.duration_ns)
         self.shutdown_when_done = values['shutdown_when_done']
         self._reference = StatePublisher(self, '/furuta/reference')
-        self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', CONTRACT_QOS)
+        self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', MARKER_QOS)
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
         self._bag, scoring = values['record_bag'], values['score_bags']
         self._recorder = start_recorder(self._bag, CONTRACT) if self._bag and not scoring else None

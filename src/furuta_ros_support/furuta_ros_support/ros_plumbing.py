@@ -28,7 +28,7 @@ from rcl_interfaces.msg import (
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from furuta_interfaces.msg import CycleMarker, FrictionEstimate, FurutaState
@@ -46,6 +46,13 @@ PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
 #: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine
 SAMPLE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+#: the bench's /furuta/cycle markers: reliable and transient local, so a reader that matches
+#: late still gets every marker. The writer sees a reader before the reader has matched the
+#: writer; a volatile START published in that gap was lost, and a CI run scored no window
+MARKER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the contract's topics published transient local (MARKER_QOS): the recorder and player use it
+TRANSIENT_LOCAL_TOPICS = frozenset({'/furuta/cycle'})
 
 
 class ParameterSnapshot:

@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from furuta_bench.bags.arguments import add_play_arguments, parse_node_arguments
 from furuta_bench.bags.bagread import BagError, read_bag
 from furuta_bench.bags.recorder_node import message_class
+from furuta_ros_support.ros_plumbing import MARKER_QOS, TRANSIENT_LOCAL_TOPICS
 
 #: how long the player waits, after the last message, for its readers to acknowledge it [s]
 ACK_WAIT_S = 5.0
@@ -71,8 +72,8 @@ def play(args: argparse.Namespace) -> int:
     rclpy.init(args=['player'])
     node = Node('player')
     try:
-        pubs = {t: node.create_publisher(message_class(bag.topics[t].msgtype), t, PLAY_QOS)
-                for t in topics}
+        pubs = {t: node.create_publisher(message_class(bag.topics[t].msgtype), t, MARKER_QOS
+                                         if t in TRANSIENT_LOCAL_TOPICS else PLAY_QOS) for t in topics}
         clock_pub = node.create_publisher(ClockMsg, '/clock', 10) if args.clock else None
         deadline = time.monotonic() + args.wait
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):

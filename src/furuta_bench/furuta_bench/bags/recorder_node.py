@@ -16,12 +16,12 @@ import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from furuta_bench.bags.arguments import add_record_arguments, parse_node_arguments
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.bagwriter import SegmentedBagWriter
-from furuta_ros_support.ros_plumbing import spin
+from furuta_ros_support.ros_plumbing import TRANSIENT_LOCAL_TOPICS, spin
 
 
 def message_class(msgtype: str) -> type:
@@ -71,10 +71,16 @@ class RecorderNode(Node):
             publishers = self.get_publishers_info_by_topic(topic)
             best_effort = publishers and all(
                 p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in publishers)
+            # transient local if every publisher is (a volatile one would not match), or, none
+            # seen yet, if the contract says so: what was published before we matched (the
+            # bench's first marker) is still recorded
+            latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for p in publishers) if publishers else topic in TRANSIENT_LOCAL_TOPICS
             # reliable and unbounded on our side, so a burst is queued, not dropped; best effort
             # only if every publisher is, since a reliable reader would not match them
             qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL, reliability=(
-                ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE))
+                ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE))
             self.writer.add_topic(topic, msgtype)
             self._subs[topic] = self.create_subscription(
                 message_class(msgtype), topic, self._writer_for(topic), qos, raw=True)
