@@ -16,7 +16,7 @@ setup:
 	@bash tools/setup.sh
 
 test: setup
-	@. ./env.sh && python -m pytest $(PYTEST_ARGS)
+	@. ./env.sh && bash tools/run_tests.sh $(PYTEST_ARGS)
 
 demo: setup
 	@. ./env.sh && bash tools/demo.sh

@@ -29,3 +29,15 @@ def ros_env() -> dict[str, str]:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark ``graph`` every test that starts ROS processes (it takes ``ros_env``).
+
+    `make test` runs those one at a time, after the rest has run on every core: a node graph's
+    timing is what they test, and a second test beside them would take its CPU.
+    """
+    for item in items:
+        if 'ros_env' in getattr(item, 'fixturenames', ()):
+            item.add_marker(pytest.mark.graph)
+

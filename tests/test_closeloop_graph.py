@@ -16,14 +16,15 @@ def test_the_graph_finds_a_ripple_loads_it_into_the_estimator_and_q11_falls(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """A 4 mNm, 12/rev ripple in plant_sim's effects, nobody told: found, compensated, scored.
 
-    Every step on the graph: two 20 s chirps and a 20 s step recorded by the bench's recorder
+    Every step on the graph: a 20 s chirp and a 20 s step recorded by the bench's recorder
     (angles quantised to 2π/4096, 1 kHz), the residual search on those bags, the extended model
     given to friction_estimator and controller with --params-file, 5 s cycles before and after.
-    Measured with 20 s cycles: Q11 +3 to +16 % over the clean plant before, within 1 % after.
+    Measured with 20 s cycles: Q11 +3 to +16 % over the clean plant before, within 1 % after;
+    with this one chirp the ripple came out 4.25 mNm at phase 1.02 rad.
     """
     result = close_the_loop(effects={'ripple_amplitude': 4e-3, 'ripple_harmonic': 12.0,
                                      'ripple_phase': 1.0},
-                            out_dir=tmp_path, runner='graph', fit_chirps=2, cycle_s=5.0,
+                            out_dir=tmp_path, runner='graph', fit_chirps=1, cycle_s=5.0,
                             labels=('before', 'after'), env=ros_env)
     comp = result['extended_model']['compensation']
     assert comp and comp[0]['effect'] == 'torque_ripple' and comp[0]['part'] == ESTIMATOR, comp

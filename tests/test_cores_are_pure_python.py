@@ -5,6 +5,7 @@ six Python packages is a core (or a plain tool on the cores) and must import wit
 unimportable.
 """
 
+import json
 import pathlib
 import subprocess
 import sys
@@ -30,13 +31,34 @@ def core_modules() -> list[str]:
     return names
 
 
-@pytest.mark.parametrize('module', core_modules())
-def test_core_module_imports_without_rclpy(module: str) -> None:
-    """Import in a fresh interpreter where `import rclpy` raises."""
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            f"import importlib; importlib.import_module({module!r})")
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+#: one fresh interpreter where `import rclpy` raises imports every core and reports each failure
+#: (a blocked import fails wherever it is reached, so one process finds what one per module would)
+PROBE = """
+import importlib, json, sys, traceback
+sys.modules['rclpy'] = None
+errors = {}
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+    except BaseException:
+        errors[name] = traceback.format_exc()
+print(json.dumps(errors))
+"""
+
+
+@pytest.fixture(scope='module')
+def import_errors() -> dict[str, str]:
+    """Module -> traceback of every core that failed to import with rclpy blocked."""
+    out = subprocess.run([sys.executable, '-c', PROBE, *core_modules()], capture_output=True,
+                         text=True, timeout=300)
     assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize('module', core_modules())
+def test_core_module_imports_without_rclpy(module: str, import_errors: dict[str, str]) -> None:
+    """Imported in an interpreter where `import rclpy` raises."""
+    assert module not in import_errors, import_errors[module]
 
 
 def test_there_are_cores_in_every_package() -> None:

@@ -55,19 +55,22 @@ def test_the_loop_part_takes_the_effect_and_q11_comes_back_to_the_clean_plants(
 def test_closeloop_command_on_the_clean_plant_and_on_an_effect_nothing_can_take(
         tmp_path: pathlib.Path) -> None:
     """`furuta closeloop`: the clean plant changes nothing; pendulum friction is said uncompensated."""
-    out = subprocess.run([str(FURUTA), 'closeloop', '--out', str(tmp_path / 'clean'), '--json'],
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run([str(FURUTA), 'closeloop', '--out', str(tmp_path / 'clean'), '--json',
+                          '--cycle-s', '5'], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert doc['extended_model']['compensation'] == []
     for q in doc['q11'].values():
         assert q['after'] == pytest.approx(q['before'], rel=1e-9)  # the same loop, the same runs
     out = subprocess.run([str(FURUTA), 'closeloop', '--effect', 'pendulum_viscous=1e-3',
-                          '--out', str(tmp_path / 'pend')], capture_output=True, text=True,
-                         timeout=600)
+                          '--out', str(tmp_path / 'pend'), '--cycle-s', '5'], capture_output=True,
+                         text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert f'pendulum_joint_friction -> {NOT_COMPENSATED}: the pendulum joint has no actuator' \
         in out.stdout
     bad = subprocess.run([str(FURUTA), 'closeloop', '--effect', 'ripple_amplitud=0.003'],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and 'ripple_amplitud' in bad.stderr
+    bad = subprocess.run([str(FURUTA), 'closeloop', '--fit-chirps', '0'], capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and 'fit_chirps = 0' in bad.stderr

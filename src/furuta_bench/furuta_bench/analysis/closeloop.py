@@ -82,6 +82,10 @@ def close_the_loop(*, effects: dict, out_dir: str | pathlib.Path, runner: str = 
     """
     if runner not in RUNNERS:
         raise ValueError(f'runner = {runner!r}: must be one of {", ".join(RUNNERS)}')
+    if not (isinstance(fit_chirps, int) and fit_chirps >= 1):
+        raise ValueError(f'fit_chirps = {fit_chirps!r}: must be a whole number >= 1')
+    if not cycle_s > 0:
+        raise ValueError(f'cycle_s = {cycle_s!r}: must be > 0 s')
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = model or FrictionParams()

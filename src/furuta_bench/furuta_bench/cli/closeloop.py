@@ -37,6 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='the friction model of the loop (default lugre_freidovich)')
     parser.add_argument('--out', metavar='DIR', default='out/closeloop', help='bags and extended.yaml')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--cycle-s', type=float, default=20.0, metavar='S',
+                        help='length of each zero, step and chirp cycle [s] (default 20)')
+    parser.add_argument('--fit-chirps', type=int, default=3, metavar='N',
+                        help='20 s chirps in the fit run (default 3)')
     parser.add_argument('--json', action='store_true')
 
 
@@ -72,7 +76,8 @@ def main(args: argparse.Namespace) -> int:
         effects.update(parse_values(args.effect, '--effect'))
         PlantEffects.from_mapping(effects)  # refuses a bad name or value, naming it
         result = close_the_loop(effects=effects, out_dir=args.out, runner=args.runner,
-                                scheme=args.scheme, seed=args.seed)
+                                scheme=args.scheme, seed=args.seed, cycle_s=args.cycle_s,
+                                fit_chirps=args.fit_chirps)
     except (DataError, GraphRunError, ValueError, OSError) as exc:
         print(f'furuta closeloop: {exc}', file=sys.stderr)
         return 2
