@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import os
 import pathlib
+from collections.abc import Iterator
 
 import pytest
 
@@ -21,14 +22,20 @@ def next_domain_id() -> int:
 
 
 @pytest.fixture
-def ros_env() -> dict[str, str]:
-    """Environment for a ROS child process: env.sh's variables and a domain of its own."""
+def ros_env() -> Iterator[dict[str, str]]:
+    """Environment for a ROS child process: env.sh's variables and a domain of its own.
+
+    A `furuta param` daemon started in that domain is stopped when the test ends.
+    """
     env = dict(os.environ)
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # let the child bootstrap its library path
     env['ROS_DOMAIN_ID'] = str(next_domain_id())
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
-    return env
+    env['FURUTA_PARAM_DAEMON_IDLE_S'] = '120'  # and if the stop below misses it, not for long
+    yield env
+    from furuta_bench.cli import param_daemon
+    param_daemon.stop(param_daemon.socket_path(env))
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -71,6 +71,16 @@ class Graph:
         self.stop()
 
 
+def wait_for(condition, timeout_s: float) -> bool:
+    """Poll ``condition`` every 0.1 s for up to ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return condition()
+
+
 def spin_until(node, condition: Callable[[], bool], timeout: float) -> bool:
     """Spin ``node`` until ``condition()`` or ``timeout`` seconds."""
     import rclpy

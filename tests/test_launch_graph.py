@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from graph import FURUTA, read_lines_in_background  # noqa: E402
+from graph import FURUTA, read_lines_in_background, wait_for  # noqa: E402
 
 from furuta_bench.analysis.score import score_bag  # noqa: E402
 
@@ -42,16 +42,6 @@ def alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
-
-
-def wait_for(condition, timeout_s: float) -> bool:
-    """Poll ``condition`` every 0.1 s for up to ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.1)
-    return False
 
 
 def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
