@@ -6,6 +6,7 @@ import math
 import os
 import pathlib
 import signal
+import subprocess
 import time
 
 import numpy as np
@@ -15,7 +16,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from graph import Graph, read_lines_in_background, spin_until  # noqa: E402
+from graph import FURUTA, Graph, read_lines_in_background, spin_until  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
@@ -279,3 +280,51 @@ def test_closed_loop_through_hw_bridge_and_the_emulated_device(
     assert late.max() < 0.5, (late.max(), lines, graph.logs())
     # caught and held near upright; a pendulum still held would stay at θ0 = 0.100
     assert last_second < 0.05, (last_second, lines, graph.logs())
+
+
+def test_the_hardware_launch_file_runs_the_loop_beside_the_emulated_device(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """hw_graph.launch.yaml, included by a test launch file beside device_emulator: held for 6 s.
+
+    Both start at once, so hw_bridge waits for the emulator's device link (port_wait_s); the
+    loop runs in real time as in the device test above (500 Hz, released after 500 commands,
+    FIFO 50 for the loop and 60 for the emulator where the machine allows it). Then Ctrl-C:
+    every process ends, the launcher with 0.
+    """
+    link = tmp_path / 'tty'
+    spec = tmp_path / 'hw_test.launch.yaml'
+    spec.write_text(
+        'launch:\n'
+        '- node: {pkg: furuta_hw_bridge, exec: device_emulator, on_exit: shutdown, args: "--rate 500 '
+        f'--theta0 0.1 --release-after 500 --link {link} --realtime-priority 60"}}\n'
+        '- include:\n'
+        '    file: $(find-pkg-share furuta_bench)/launch/hw_graph.launch.yaml\n'
+        '    arg:\n'
+        f'    - {{name: port, value: {link}}}\n'
+        "    - {name: sample_time, value: '0.002'}\n"
+        '    - {name: model, value: lugre_freidovich}\n'
+        "    - {name: realtime_priority, value: '50'}\n")
+    thetas: list[tuple[float, float]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
+        (time.monotonic(), m.theta)), 100)
+    proc = subprocess.Popen([str(FURUTA), 'launch', str(spec), '--log-dir', str(tmp_path / 'logs')],
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    lines = read_lines_in_background(proc.stdout)
+    try:
+        assert spin_until(monitor, lambda: '[device_emulator] released' in lines, 120), lines[-40:]
+        released = time.monotonic()
+        assert spin_until(monitor, lambda: bool(thetas) and thetas[-1][0] - released > 6.0, 30), lines[-40:]
+        os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    late = np.abs([th for t, th in thetas if t > released])
+    print(f'hw launch: max |theta| {late.max():.3f}, median of the last second '
+          f'{np.median(late[-500:]):.4f}')
+    assert late.max() < 0.5 and np.median(late[-500:]) < 0.05, (late.max(), lines[-40:])
+    assert code == 0, lines[-30:]
+    started = [line for line in lines if line.startswith('[launch] ') and ' started (pid ' in line]
+    assert len(started) == 5, started  # the emulator, hw_bridge and the three loop nodes
+

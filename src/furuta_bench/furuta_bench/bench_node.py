@@ -22,6 +22,7 @@ from __future__ import annotations
 import rclpy
 from rcl_interfaces.srv import SetParameters
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from furuta_bench import sequencer as seq
@@ -42,8 +43,7 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-#: wall time between the last END and closing the recorder [s]
-DRAIN_S = 1.0
+DRAIN_S = 1.0  # wall time between the last END and closing the recorder [s]
 
 
 class BenchNode(Node):
@@ -63,9 +63,8 @@ class BenchNode(Node):
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
         self._bag, scoring = values['record_bag'], values['score_bags']
         self._recorder = start_recorder(self._bag, CONTRACT) if self._bag and not scoring else None
-        self._ready = False
         # a swing-up must be caught before the first window (the controller's status says when)
-        self._caught = not values['wait_for_catch']
+        self._ready, self._caught = False, not values['wait_for_catch']
         if not self._caught:
             subscribe_controller_phase(self, self._on_phase)
         self._last_t, self._finished = 0, False
@@ -134,6 +133,7 @@ class BenchNode(Node):
     def _close(self) -> None:
         self._drain.cancel()
         if self._recorder is not None:  # the bag is closed once the recorder has exited
+            self._cycle.wait_for_all_acked(Duration(seconds=5.0))  # the last END is in its queue
             stop_recorder(self._recorder)
             self._report([self._bag])
         if self.shutdown_when_done:

@@ -4,6 +4,7 @@
 hw_bridge:
   ros__parameters:
     port: /dev/ttyUSB0  # serial device of the interface board
+    port_wait_s: 10.0  # wait this long for the port to appear (plugged in late, an emulator starting beside the bridge) [s] [0.0 .. 600.0]
     baud: 921600  # baud rate [9600 .. 12000000]
     theta_source: auto  # θ potentiometer (appendix B.2.3) one of: 360, top, auto
     watchdog_ms: 50.0  # zero the command / report a fault after this silence [ms] [1.0 .. 10000.0]

@@ -6,15 +6,45 @@ once only the newest counts, the rest are counted as skipped, so a backlog canno
 standing delay), torques into command frames (u = k_u M clamped to ±u_max), and keeps the
 watchdogs: zero torque when commands stop for ``watchdog_ns``, a latched fault when sensor frames
 stop (counted from the first check, so a device that never sends trips it too) or the line is
-lost. The hw_bridge node owns the port and the topics.
+lost. :func:`open_with_retry` waits for a port that appears late. The hw_bridge node owns the
+port and the topics.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
+from collections.abc import Callable
+from typing import TypeVar
 
 from .frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame, counts_to_volts
 from .scaling import DeviceScaling, ThetaSelector
+
+PortT = TypeVar('PortT')
+
+
+class PortError(RuntimeError):
+    """The serial port could not be opened in the time allowed."""
+
+
+def open_with_retry(open_port: Callable[[], PortT], port: str, wait_s: float, *,
+                    retry_s: float = 0.1, clock: Callable[[], float] = time.monotonic,
+                    sleep: Callable[[float], None] = time.sleep) -> PortT:
+    """``open_port()`` until it succeeds, retried every ``retry_s`` for up to ``wait_s`` [s].
+
+    A USB adapter plugged in after the bridge starts, or an emulator started beside it by the
+    same launch file, creates its device a moment later; 0 tries once. Raises
+    :class:`PortError` naming the port, the wait and the last error.
+    """
+    deadline = clock() + wait_s
+    while True:
+        try:
+            return open_port()
+        except OSError as exc:  # serial.SerialException is an OSError
+            if clock() + retry_s > deadline:
+                raise PortError(f'port = {port!r}: could not be opened within port_wait_s = '
+                                f'{wait_s:g} s: {exc}') from exc
+        sleep(retry_s)
 
 
 def build_settings(v: dict) -> DeviceScaling:

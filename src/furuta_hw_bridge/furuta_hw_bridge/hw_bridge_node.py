@@ -33,11 +33,13 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-from .bridge import BridgeCore, build_settings
+from .bridge import BridgeCore, PortError, build_settings, open_with_retry
 from .frames import CommandFrame
 
 SPECS = [
     ParamSpec('port', '/dev/ttyUSB0', 'serial device of the interface board'),
+    ParamSpec('port_wait_s', 10.0, 'wait this long for the port to appear (plugged in late, an '
+              'emulator starting beside the bridge) [s]', 0.0, 600.0),
     ParamSpec('baud', 921600, 'baud rate', 9600, 12_000_000),
     ParamSpec('theta_source', 'auto', 'θ potentiometer (appendix B.2.3)', choices=('360', 'top', 'auto')),
     ParamSpec('watchdog_ms', 50.0, 'zero the command / report a fault after this silence [ms]',
@@ -57,7 +59,12 @@ class HwBridgeNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         values = self.settings.values
         # reads block for at most 10 ms, so the reader thread sleeps until bytes arrive
-        self.port = serial.Serial(values['port'], values['baud'], timeout=0.01)
+        try:
+            self.port = open_with_retry(lambda: serial.Serial(values['port'], values['baud'], timeout=0.01),
+                                        values['port'], values['port_wait_s'])
+        except PortError as exc:
+            self.get_logger().fatal(str(exc))
+            raise SystemExit(1) from None
         self.port.reset_input_buffer()  # frames queued before we opened are history, not state
         self.core = BridgeCore(values['theta_source'], int(values['watchdog_ms'] * 1e6))
         self._state_pub = StatePublisher(self, '/furuta/measured_state')

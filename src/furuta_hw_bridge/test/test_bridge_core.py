@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from furuta_hw_bridge.bridge import BridgeCore, build_settings
+from furuta_hw_bridge.bridge import BridgeCore, PortError, build_settings, open_with_retry
 from furuta_hw_bridge.frames import FLAG_WATCHDOG, SensorFrame
 
 SCALING = build_settings({'k_u': 10.96, 'u_max': 10.0, 'encoder_counts_per_rev': 4096})
@@ -49,3 +50,47 @@ def test_the_device_watchdog_flag_is_reported() -> None:
     core = BridgeCore('360', 50 * MS)
     core.newest_state(frame(1, 0, FLAG_WATCHDOG), SCALING, 0)
     assert 'device watchdog tripped' in core.status()[0]
+
+
+class FakeClock:
+    """A monotonic clock that only sleep() advances."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def sleep(self, seconds: float) -> None:
+        """Advance the clock."""
+        self.now += seconds
+
+
+def opener(fail_times: int):
+    """An open() that raises OSError ``fail_times`` times, then returns 'port'; counts calls."""
+    calls = []
+
+    def open_port() -> str:
+        calls.append(1)
+        if len(calls) <= fail_times:
+            raise OSError(2, 'No such file or directory')
+        return 'port'
+    return open_port, calls
+
+
+@pytest.mark.parametrize('fail_times, wait_s, opened', [
+    (0, 0.0, True),    # there already: one try, no wait
+    (1, 0.0, False),   # wait 0: one try only
+    (5, 1.0, True),    # appears after 0.5 s: retried every 0.1 s
+    (20, 1.0, False),  # not within 1 s
+])
+def test_a_late_port_is_waited_for_within_port_wait_s(fail_times: int, wait_s: float, opened: bool) -> None:
+    """Retries every 0.1 s until the port opens or port_wait_s is over; the error names both."""
+    clock = FakeClock()
+    open_port, calls = opener(fail_times)
+    if opened:
+        assert open_with_retry(open_port, '/dev/ttyX', wait_s, clock=lambda: clock.now,
+                               sleep=clock.sleep) == 'port'
+        assert len(calls) == fail_times + 1
+    else:
+        with pytest.raises(PortError, match=r"port = '/dev/ttyX': could not be opened within "
+                           rf"port_wait_s = {wait_s:g} s: .*No such file"):
+            open_with_retry(open_port, '/dev/ttyX', wait_s, clock=lambda: clock.now, sleep=clock.sleep)
+        assert len(calls) == 1 + round(wait_s / 0.1) and clock.now <= wait_s + 1e-9

@@ -282,27 +282,49 @@ class _StopSignal:
         self.received = signum
 
 
-def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
+def spin(node_factory: Callable[[], Node], args: list[str] | None = None, *,
+         drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
-    spin_nodes([node_factory], args)
+    spin_nodes([node_factory], args, drain=drain, drain_s=drain_s)
 
 
-def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> None:
+def _drain(executor: Any, progress: Callable[[], int], limit_s: float) -> None:
+    """Take what is already queued: spin until 0.1 s brings no progress, or ``limit_s``."""
+    import time
+    deadline, last = time.monotonic() + limit_s, progress()
+    while time.monotonic() < deadline:
+        quiet_until = time.monotonic() + 0.1
+        while time.monotonic() < quiet_until:
+            executor.spin_once(timeout_sec=0.02)
+        if progress() == last:
+            return
+        last = progress()
+
+
+def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *,
+               drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0) -> None:
     """:func:`spin` for several nodes in one process, on one executor (a composed graph).
 
     The process takes the highest ``realtime_priority`` any of its nodes asks for. SIGINT and
     SIGTERM end the spin between two callbacks, never inside one: rclpy's own handlers shut the
     context down at once, and a callback still running then failed on its next publish (logged
-    as FATAL "Exception in 'timers' callback ... publisher's context is invalid").
+    as FATAL "Exception in 'timers' callback ... publisher's context is invalid"). With
+    ``drain`` (a count of what the nodes have taken, e.g. the recorder's messages) the spin goes
+    on after the signal until a 0.1 s stretch adds nothing, for at most ``drain_s``: what DDS
+    had already delivered to the readers' queues is taken, not dropped.
     """
     stop = _StopSignal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # while the nodes are built (hw_bridge may wait for its port) either signal interrupts at
+    # once; from the first callback on, only between callbacks
     for number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(number, stop)
+        signal.signal(number, signal.default_int_handler)
     nodes: list[Node] = []
     try:
         for factory in node_factories:
             nodes.append(factory())
+        for number in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(number, stop)
         with_priority = [n for n in nodes if n.has_parameter(REALTIME_PRIORITY.name)]
         if with_priority:
             apply_realtime_priority(max(with_priority, key=lambda n: n.get_parameter(
@@ -314,6 +336,8 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
         realtime.freeze_startup_objects()  # no full collection of the imports inside the loop
         while rclpy.ok() and stop.received is None:
             executor.spin_once(timeout_sec=0.1)
+        if drain is not None and rclpy.ok():
+            _drain(executor, lambda: drain(nodes), drain_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -103,7 +103,9 @@ def record(args: argparse.Namespace) -> int:
         return 1
     ros_args = ['--ros-args', '-p', 'use_sim_time:=true'] if args.use_sim_time else []
     try:
-        spin(lambda: RecorderNode(writer, topics), ['recorder', *ros_args])
+        # on SIGINT, what already reached the readers' queues (a bench's last END) is written too
+        spin(lambda: RecorderNode(writer, topics), ['recorder', *ros_args],
+             drain=lambda nodes: nodes[0].count if nodes else 0)
     finally:
         writer.close()
         print(f'furuta bag record: {args.output} closed', file=sys.stderr)
