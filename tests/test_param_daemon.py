@@ -44,7 +44,11 @@ def daemon_pids(path: pathlib.Path) -> list[int]:
 
 def test_the_daemon_answers_as_the_command_itself_would(ros_env: dict[str, str],
                                                         tmp_path: pathlib.Path) -> None:
-    """get, set, a refused set, list, describe and an absent node: daemon and --no-daemon agree."""
+    """get, set, a refused set, list, describe and an absent node: daemon and --no-daemon agree.
+
+    A second daemon for the same graph steps aside; told to stop, the daemon goes; with no place
+    for one, the command answers from its own process.
+    """
     path = param_daemon.socket_path(ros_env)
     with Graph(ros_env, tmp_path) as graph:
         graph.start('furuta_friction', 'friction_estimator')
@@ -72,6 +76,10 @@ def test_the_daemon_answers_as_the_command_itself_would(ros_env: dict[str, str],
         assert daemon_pids(path) == [pid] and param(ros_env, 'get', '/friction_estimator', 'model')[0] == 0
         assert param_daemon.stop(path)
         assert wait_for(lambda: not daemon_pids(path), 30) and not path.exists()
+        # no place for a daemon's socket (XDG_RUNTIME_DIR missing): the command asks itself
+        nowhere = {**ros_env, 'XDG_RUNTIME_DIR': str(tmp_path / 'missing')}
+        assert param(nowhere, 'get', '/friction_estimator', 'model') == (0, 'lugre_freidovich\n', '')
+        assert not daemon_pids(param_daemon.socket_path(nowhere))
 
 
 def test_a_killed_daemon_is_replaced_and_an_idle_one_exits(ros_env: dict[str, str],
@@ -91,12 +99,3 @@ def test_a_killed_daemon_is_replaced_and_an_idle_one_exits(ros_env: dict[str, st
         # 5 s without a request: it exits by itself and takes its socket with it
         assert wait_for(lambda: not daemon_pids(path), 30) and not path.exists()
 
-
-def test_without_a_place_for_the_daemon_the_command_asks_itself(ros_env: dict[str, str],
-                                                                tmp_path: pathlib.Path) -> None:
-    """XDG_RUNTIME_DIR that does not exist: no daemon, and the answer all the same."""
-    env = {**ros_env, 'XDG_RUNTIME_DIR': str(tmp_path / 'missing')}
-    with Graph(env, tmp_path) as graph:
-        graph.start('furuta_friction', 'friction_estimator')
-        assert param(env, 'get', '/friction_estimator', 'model', '--timeout', '60') == (0, 'none\n', '')
-    assert not daemon_pids(param_daemon.socket_path(env))
