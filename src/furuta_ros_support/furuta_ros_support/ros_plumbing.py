@@ -48,7 +48,7 @@ PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 SAMPLE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: the bench's /furuta/cycle markers: reliable and transient local, so a reader that matches
 #: late still gets every marker. The writer sees a reader before the reader has matched the
-#: writer; a volatile START published in that gap was lost, and a CI run scored no window
+#: writer, and a volatile START published in that gap is lost: its window is never scored
 MARKER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: the contract's topics published transient local (MARKER_QOS): the recorder and player use it
@@ -296,9 +296,10 @@ def _drain(executor: Any, progress: Callable[[], int], limit_s: float) -> None:
         quiet_until = time.monotonic() + 0.1
         while time.monotonic() < quiet_until:
             executor.spin_once(timeout_sec=0.02)
-        if progress() == last:
+        taken = progress()
+        if taken == last:
             return
-        last = progress()
+        last = taken
 
 
 def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *,
