@@ -145,6 +145,38 @@ def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
     assert info.returncode == 0 and 'INCOMPLETE' in info.stdout and 'did not close' in info.stdout
 
 
+def test_recorder_stopped_with_sigint_while_messages_flow_closes_promptly_and_keeps_them(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """SIGINT while a player publishes at 500 Hz: the bag closes within 3 s, nothing before is lost.
+
+    The drain after SIGINT ends once the readers' queues are empty; a drain that waited for the
+    stream to go quiet ran its full 10 s against a live graph.
+    """
+    src = bagio.write_tape(simulate(scenario=Scenario(duration=20.0)), tmp_path / 'src', decimate=20)
+    out = tmp_path / 'stopped'
+    with Graph(ros_env, tmp_path) as graph:
+        rec = start_recorder(graph, out, '/furuta/measured_state')
+        player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20',
+                                  '--topics', '/furuta/measured_state')
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (out / 'metadata.yaml').exists():
+            time.sleep(0.1)
+        while time.monotonic() < deadline and len(anyreader_payloads(out).get(
+                '/furuta/measured_state', [])) < 1000:
+            time.sleep(0.2)
+        os.killpg(rec.pid, signal.SIGINT)
+        stopped = time.monotonic()
+        code = rec.wait(timeout=30)
+        took_s = time.monotonic() - stopped
+        assert player.poll() is None  # still playing: the stream never went quiet
+    print(f'SIGINT with messages flowing: closed in {took_s:.2f} s')
+    assert code == 0 and took_s < 3.0, took_s
+    got = bagread.read_bag(out)
+    assert got.complete and not got.problems, got.problems
+    t, _ = bagread.furuta_states(got.topics['/furuta/measured_state'])
+    assert np.all(np.diff(np.asarray(t)) == 2_000_000)  # every state up to the stop, none skipped
+
+
 def test_a_friction_estimator_runs_again_on_a_played_bag(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """Replay feeds a node: a friction_estimator run again on a recorded run.

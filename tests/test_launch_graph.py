@@ -10,6 +10,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
@@ -17,6 +18,7 @@ pytest.importorskip('rclpy')
 from graph import FURUTA, read_lines_in_background, wait_for  # noqa: E402
 
 from furuta_bench.analysis.score import score_bag  # noqa: E402
+from furuta_bench.sim import runner_twin  # noqa: E402
 
 
 def launch(env: dict[str, str], log_dir: pathlib.Path, *args: str) -> subprocess.Popen:
@@ -46,11 +48,19 @@ def alive(pid: int) -> bool:
 
 def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
-    """bench.launch.yaml (including sim_graph.launch.yaml): one zero window, recorded, then the end."""
+    """bench.launch.yaml (including sim_graph.launch.yaml): one chirp window, recorded, then the end.
+
+    Its Q11 is the lockstep runner's on the same scenario (the first window starts from the
+    plant's initial state, as the runner's). The compensated chirp tracks to about 1e-4 rad², so
+    a reference the controller takes a period late shows: with the bench's lag it put the graph
+    1-9 % off the runner, until the controller waited for the reference of each state
+    (reference_sync: same_stamp, set by the launch file in lockstep). Both then step the same
+    kernels on the same inputs (torques equal to 1e-12 Nm), so 0.5 % is a bound with room.
+    """
     bag = tmp_path / 'bag'
     proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'bench.launch.yaml', 'lockstep:=true',
-                  'model:=lugre_freidovich', 'cycles:=[zero]', 'schemes:=[lugre_freidovich]',
-                  'duration_s:=2.0', 'settle_s:=0.5', f'record_bag:={bag}')
+                  'model:=lugre_freidovich', 'cycles:=[chirp]', 'schemes:=[lugre_freidovich]',
+                  'duration_s:=3.0', 'settle_s:=0.5', f'record_bag:={bag}')
     lines = read_lines_in_background(proc.stdout)
     try:
         code = proc.wait(timeout=240)
@@ -66,8 +76,12 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     windows = score_bag(bag, problems=problems)
     assert len(windows) == 1, (problems, lines[-40:])
     (window,) = windows
-    assert window.cycle == 'zero' and window.scheme == 'lugre_freidovich'
-    assert window.Q11 < 0.05  # held upright through the window
+    assert window.cycle == 'chirp' and window.scheme == 'lugre_freidovich'
+    (twin,) = runner_twin.twin_scores(windows, tmp_path / 'twin', settle_s=0.5)
+    print(f'chirp/lugre_freidovich from {window.start_s:.3f} s: graph Q11 {window.Q11:.6e}, '
+          f'runner {twin.Q11:.6e} ({window.Q11 / twin.Q11 - 1:+.3%})')
+    np.testing.assert_allclose(window.Q11, twin.Q11, rtol=5e-3)
+    assert window.Q11 < 1e-3  # and it tracked the chirp
     # the bench scored its own bag with the same code, beside it, and logged the table
     (own,) = json.loads(bag.with_name('bag.score.json').read_text())['windows']
     assert own['Q11'] == window.Q11 and bag.with_name('bag.q11.png').is_file()

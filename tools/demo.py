@@ -9,13 +9,23 @@ same offline scorer as `furuta score` (Q11 of eq. 3.20, mean and sample std over
 3.21, Welch's t-test against no compensation), the comparison table is printed and the bar
 charts written (like Figs. 6.8-6.13). The thesis's two findings are checked against the numbers.
 
-    . env.sh && python tools/demo.py [-o OUT] [--repeats N]
+Then the node graph does the same work: `furuta launch furuta_bench bench.launch.yaml` starts
+plant_sim in lockstep, observer, friction_estimator, controller and the bench, which runs zero,
+step and chirp for no compensation and LuGre (Freidovich) at 1 kHz, records the bag and scores
+it. The demo scores that bag with the same code and prints the same table, and beside it the
+lockstep runner's Q11 for each window (furuta_bench.sim.runner_twin: the same scenario at the
+same control rate, no sensor noise); it exits 1 if a window that must agree differs by more than
+5 %.
+
+    . env.sh && python tools/demo.py [-o OUT] [--repeats N] [--graph-window S | --no-graph]
 """
 
 from __future__ import annotations
 
 import argparse
 import pathlib
+import re
+import subprocess
 import sys
 import time
 
@@ -23,6 +33,7 @@ import numpy as np
 
 from furuta_bench.analysis import score
 from furuta_bench.cli.sweep import progress_bar
+from furuta_bench.sim import runner_twin
 from furuta_bench.sim.lockstep import simulate
 from furuta_bench.sim.scenario import Scenario
 from furuta_bench.sim.sweep import Sweep, SweepRun, repeated, run_sweep
@@ -34,6 +45,9 @@ OPEN_LOOP, OBSERVER = 'lugre_freidovich', 'lugre_observer_freidovich'
 #: white sensor noise per state [rad, rad/s]: gives the repeats their scatter (about an encoder
 #: count on the angles, a few mrad/s on the velocities)
 NOISE_STD = (1e-4, 5e-3, 1e-4, 5e-3)
+GRAPH_SCHEMES = ('none', 'lugre_freidovich')
+#: zero reference before each graph window [s]
+GRAPH_SETTLE_S = 1.5
 
 
 def limit_cycle(feedback: str) -> tuple[float, float]:
@@ -85,13 +99,65 @@ def run_comparison(out: pathlib.Path, repeats: int, feedback: tuple[str, ...] = 
     return groups
 
 
+def run_graph(out: pathlib.Path, window_s: float) -> list[score.WindowScore]:
+    """bench.launch.yaml on the lockstep graph; the windows of the bag it recorded."""
+    out.mkdir(parents=True)
+    bag = out / 'bag'
+    cmd = [sys.executable, '-m', 'furuta_bench.cli', 'launch', 'furuta_bench', 'bench.launch.yaml',
+           'lockstep:=true', f'cycles:=[{", ".join(CYCLES)}]', f'schemes:=[{", ".join(GRAPH_SCHEMES)}]',
+           f'duration_s:={window_s}', f'settle_s:={GRAPH_SETTLE_S}', f'record_bag:={bag}',
+           '--log-dir', str(out / 'logs')]
+    print(f'demo: {" ".join(cmd[3:])}', file=sys.stderr)
+    with open(out / 'launch.log', 'w') as log:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in proc.stdout:
+            log.write(line)
+            if re.search(r'\[bench\]: (START|END|bench: plan done)|\[launch\] .*(ended|shutting)', line):
+                print(f'demo: {line.rstrip()}', file=sys.stderr)
+        code = proc.wait()
+    if code != 0:
+        raise SystemExit(f'demo: the graph launch ended with exit code {code}; its output is in '
+                         f'{out / "launch.log"}')
+    problems: list[str] = []
+    windows = score.score_bag(bag, problems=problems)
+    for p in problems:
+        print(f'demo: {p}', file=sys.stderr)
+    if len(windows) != len(CYCLES) * len(GRAPH_SCHEMES):
+        raise SystemExit(f'demo: {bag} holds {len(windows)} scored windows, not '
+                         f'{len(CYCLES) * len(GRAPH_SCHEMES)}')
+    return windows
+
+
+def graph_section(out: pathlib.Path, window_s: float) -> bool:
+    """Run the graph, print its table and the runner beside it; True when they agree."""
+    started = time.perf_counter()
+    windows = run_graph(out / 'graph', window_s)
+    groups = score.group_scores(windows)
+    print(f'\n=== node graph (lockstep, 1 kHz, state feedback, no sensor noise), {window_s:g} s '
+          f'windows after {GRAPH_SETTLE_S:g} s settle (scored from its bag) ===')
+    print(score.format_table(groups, score.comparisons(groups)))
+    twins = runner_twin.twin_scores(windows, out / 'graph_runner', settle_s=GRAPH_SETTLE_S)
+    rows = runner_twin.agreement(windows, twins)
+    print('\nnode graph vs lockstep runner, the same scenario at 1 kHz (Q11 [rad²]):')
+    print(runner_twin.format_agreement(rows))
+    ok = all(r.agrees for r in rows)
+    print(f'  {"every compared window agrees within" if ok else "NOT every compared window within"} '
+          f'{runner_twin.TOLERANCE:.0%}; graph part {time.perf_counter() - started:.0f} s')
+    return ok
+
+
 def main() -> int:
     """Run, record, score, print, plot."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', default=f'out/demo-{time.strftime("%Y%m%d-%H%M%S")}')
     parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--graph-window', type=float, default=4.0, metavar='S',
+                        help='length of each window on the node graph [s] (default 4)')
+    parser.add_argument('--no-graph', action='store_true', help='the runner part only')
     args = parser.parse_args()
+    if not args.graph_window > 0:
+        parser.error(f'--graph-window {args.graph_window}: must be > 0')
     out = pathlib.Path(args.output)
     out.mkdir(parents=True, exist_ok=False)
     started = time.perf_counter()
@@ -106,9 +172,11 @@ def main() -> int:
     for fb in FEEDBACK:
         p2p, freq = limit_cycle(fb)
         print(f'  {fb} feedback: φ peak-to-peak {p2p:.3f} rad at {freq:.2f} Hz')
-    print(f'\nbags in {out}/<feedback>/<cycle>/<scheme>/r<k>/bag; plots q11_state.png, '
-          f'q11_observer.png; wall time {time.perf_counter() - started:.0f} s')
-    return 0
+    agree = args.no_graph or graph_section(out, args.graph_window)
+    print(f'\nbags in {out}/<feedback>/<cycle>/<scheme>/r<k>/bag' + ('' if args.no_graph else
+          f' and {out}/graph/bag') + f'; plots q11_state.png, q11_observer.png; wall time '
+          f'{time.perf_counter() - started:.0f} s')
+    return 0 if agree else 1
 
 
 if __name__ == '__main__':

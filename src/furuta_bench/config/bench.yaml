@@ -8,6 +8,7 @@ bench:
     repeats: 3  # repeats of every cycle and scheme (eq. 3.21) [1 .. 1000]
     duration_s: 20.0  # length of each evaluation window [s] [0.01 .. 3600.0]
     settle_s: 2.0  # zero reference before each window [s] [0.0 .. 600.0]
+    reference_lead_s: 0.005  # the reference and markers answering a state are stamped this much after it, so the controller has each reference before the state of its stamp, as the lockstep runner (a bench late by a few periods changes nothing); 0 = the state's own stamp [0.0 .. 0.1]
     step_amplitude_rad: 0.7853981633974483  # step height and chirp amplitude [rad] [0.0 .. 3.2]
     step_period_s: 10.0  # step period [s] [0.01 .. 3600.0]
     chirp_c1: 0.0075  # chirp coefficient c1 of eq. 3.18 [1/s²] [0.0 .. 100.0]

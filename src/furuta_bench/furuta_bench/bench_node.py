@@ -43,7 +43,7 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-DRAIN_S = 1.0  # wall time between the last END and closing the recorder [s]
+DRAIN_S = 1.0  # wall time for the last END and states to reach the recorder before it closes [s]
 
 
 class BenchNode(Node):
@@ -72,9 +72,8 @@ class BenchNode(Node):
             self._report(scoring.split(':'))
             self._drain = self.create_timer(0.01, self._close)
             return
-        # the newest states, not every one: the reference must keep up with a lockstep loop (a
-        # 1000-deep queue let it fall behind and the arm followed a late step); a lost state
-        # cannot stretch a window, since END is stamped START + duration_s
+        # the newest states, not every one, to keep up with a lockstep loop (a 1000-deep queue let
+        # the arm follow a late step); a lost state cannot stretch a window (END = START + duration)
         subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, CONTRACT_QOS)
         self.get_logger().info(f'bench: {len(self.sequencer.plan)} windows of {values["duration_s"]} s')
 
@@ -83,7 +82,7 @@ class BenchNode(Node):
             self.get_logger().info(line)
 
     def _on_state(self, t: int, x: tuple[float, float, float, float]) -> None:
-        self._last_t = t
+        self._last_t, t = t, t + self.sequencer.lead_ns  # answered ahead (seq.BenchSequencer)
         if not self._ready:
             # start when the recorder listens (it alone subscribes to the markers) and the
             # parameter service answers
@@ -127,7 +126,6 @@ class BenchNode(Node):
         for run, reason in self.sequencer.skipped:
             self.get_logger().warning(f'skipped {seq.describe_run(run)}: {reason}')
         self.get_logger().info('bench: plan done')
-        # let the last END and states reach the recorder before it closes
         self._drain = self.create_timer(DRAIN_S, self._close, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _close(self) -> None:

@@ -59,12 +59,20 @@ class Action:
 
 
 class BenchSequencer:
-    """Step through a plan on state stamps [ns]."""
+    """Step through a plan on state stamps [ns].
+
+    ``lead_s``: the bench steps this on the stamp of the state it answers plus ``lead_s``, so each
+    reference reaches the controller ahead of the state of its stamp (the controller keeps them
+    by stamp). A model switch after END is requested once that lead has passed too, i.e. when
+    the states themselves reach END: the window's last samples keep their scheme.
+    """
 
     def __init__(self, plan: list[Run], *, duration_s: float, settle_s: float,
-                 references: dict[str, Reference] | None = None) -> None:
-        if not duration_s > 0 or not settle_s >= 0:
-            raise ValueError(f'duration_s = {duration_s!r}, settle_s = {settle_s!r}: need > 0 and >= 0')
+                 references: dict[str, Reference] | None = None, lead_s: float = 0.0) -> None:
+        if not duration_s > 0 or not settle_s >= 0 or not lead_s >= 0:
+            raise ValueError(f'duration_s = {duration_s!r}, settle_s = {settle_s!r}, lead_s = '
+                             f'{lead_s!r}: need > 0, >= 0, >= 0')
+        self.lead_ns = int(round(lead_s * 1e9))
         self.plan = list(plan)
         self.duration_ns = int(round(duration_s * 1e9))
         self.settle_ns = int(round(settle_s * 1e9))
@@ -108,6 +116,8 @@ class BenchSequencer:
         if self.phase == 'switch':
             if run.scheme == self.active_scheme:
                 self.phase, self.phase_since = 'settle', t_ns
+            elif t_ns - self.phase_since < self.lead_ns:  # the states have not reached END yet
+                return Action(self._zero)
             else:
                 self.phase = 'switching'
                 return Action(self._zero, switch_to=run.scheme)
@@ -177,6 +187,7 @@ class ExperimentSequencer:
         self._integral = 0.0
         self._last_t: int | None = None
         self.skipped: list[tuple[Run, str]] = []  # the bench's report; nothing is ever skipped here
+        self.lead_ns = 0  # the moment answers the state it was computed on
 
     def step_state(self, t_ns: int, x: tuple[float, float, float, float]) -> IdAction:
         """:meth:`step` for the state ``x`` = (φ, φ̇, θ, θ̇) stamped ``t_ns``."""
@@ -239,7 +250,8 @@ def sequencer_from_parameters(v: dict) -> BenchSequencer | ExperimentSequencer:
     references = {'step': Reference('step', amplitude=a, period=v['step_period_s']),
                   'chirp': Reference('chirp', amplitude=a, c1=v['chirp_c1'])}
     return BenchSequencer(bench_plan(list(v['cycles']), list(v['schemes']), v['repeats']),
-                          duration_s=v['duration_s'], settle_s=v['settle_s'], references=references)
+                          duration_s=v['duration_s'], settle_s=v['settle_s'], references=references,
+                          lead_s=v['reference_lead_s'])
 
 
 class MarkerStamps:
@@ -269,6 +281,10 @@ BENCH_SPECS = [
     ParamSpec('repeats', 3, 'repeats of every cycle and scheme (eq. 3.21)', 1, 1000),
     ParamSpec('duration_s', 20.0, 'length of each evaluation window [s]', 0.01, 3600.0),
     ParamSpec('settle_s', 2.0, 'zero reference before each window [s]', 0.0, 600.0),
+    ParamSpec('reference_lead_s', 0.005, 'the reference and markers answering a state are stamped '
+              'this much after it, so the controller has each reference before the state of its '
+              'stamp, as the lockstep runner (a bench late by a few periods changes nothing); 0 = '
+              'the state\'s own stamp', 0.0, 0.1),
     ParamSpec('step_amplitude_rad', math.pi / 4, 'step height and chirp amplitude [rad]', 0.0, 3.2),
     ParamSpec('step_period_s', 10.0, 'step period [s]', 0.01, 3600.0),
     ParamSpec('chirp_c1', 0.0075, 'chirp coefficient c1 of eq. 3.18 [1/s²]', 0.0, 100.0),

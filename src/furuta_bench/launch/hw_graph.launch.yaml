@@ -8,6 +8,7 @@ launch:
 - arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling)'}
 - arg: {name: friction_sync, default: latest, description: 'same_stamp or latest (one hop less in real time)'}
 - let: {name: lockstep, value: 'false'}
+- let: {name: reference_sync, value: latest}
 - node:
     pkg: furuta_hw_bridge
     exec: hw_bridge

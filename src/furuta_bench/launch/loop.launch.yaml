@@ -27,5 +27,6 @@ launch:
     param:
     - {name: sample_time, value: $(var sample_time)}
     - {name: friction_sync, value: $(var friction_sync)}
+    - {name: reference_sync, value: $(var reference_sync)}
     - {name: use_sim_time, value: $(var lockstep)}
     - {name: realtime_priority, value: $(var realtime_priority)}

@@ -10,6 +10,9 @@ launch:
 - arg: {name: friction_sync, default: same_stamp, description: 'same_stamp: the controller waits for the estimate of each state; latest: takes the newest'}
 - let: {name: clock_mode, value: lockstep, if: $(var lockstep)}
 - let: {name: clock_mode, value: realtime, unless: $(var lockstep)}
+# in lockstep the controller also waits for the bench's reference of each state: exact, as the runner
+- let: {name: reference_sync, value: same_stamp, if: $(var lockstep)}
+- let: {name: reference_sync, value: latest, unless: $(var lockstep)}
 - node:
     pkg: furuta_plant_sim
     exec: plant_sim

@@ -19,7 +19,8 @@ from furuta_bench.sequencer import (
 
 VALUES = {'cycles': ['zero', 'step'], 'schemes': ['none', 'dahl'], 'repeats': 2, 'duration_s': 1.0,
           'settle_s': 0.5, 'step_amplitude_rad': math.pi / 4, 'step_period_s': 10.0,
-          'chirp_c1': 0.0075, 'experiment': 'cycles', 'levels': [0.02], 'k_u': 10.96}
+          'chirp_c1': 0.0075, 'experiment': 'cycles', 'levels': [0.02], 'k_u': 10.96,
+          'reference_lead_s': 0.005}
 
 
 def test_cycles_give_the_repeat_major_plan() -> None:
@@ -43,3 +44,24 @@ def test_end_is_stamped_start_plus_duration_however_late_it_is_seen() -> None:
     assert stamps.stamp(START, 2_000_000_000) == 2_000_000_000
     assert stamps.stamp(END, 3_003_000_000) == 3_000_000_000
     assert describe_marker(END, Run('step', 'dahl', 1), 3_000_000_000) == 'END step/dahl repeat 1 at 3.000 s'
+
+
+def test_with_a_lead_the_switch_after_end_waits_until_the_states_reach_end() -> None:
+    """Stepped 5 ms ahead of the states: END is emitted 5 ms early, the model switch only at END.
+
+    A switch requested with END would put the next scheme on the window's last 5 samples.
+    """
+    ms = 1_000_000
+    seq = BenchSequencer([Run('zero', 'none', 0), Run('zero', 'dahl', 0)], duration_s=0.01,
+                         settle_s=0.0, lead_s=0.005)
+    seq.active_scheme = 'none'
+    actions = {t: seq.step(t) for t in range(0, 30 * ms, ms)}  # t: the led stamp
+    end_at = [t for t, a in actions.items() if END in [e for e, _ in a.markers]]
+    switch_at = [t for t, a in actions.items() if a.switch_to == 'dahl']
+    assert end_at == [10 * ms] and switch_at == [15 * ms]  # END stamp + lead: the states' END
+
+
+def test_a_negative_lead_is_refused_naming_it() -> None:
+    """lead_s < 0 would answer states late: refused with its value."""
+    with pytest.raises(ValueError, match='lead_s = -0.001'):
+        BenchSequencer([Run('zero', 'none', 0)], duration_s=1.0, settle_s=0.0, lead_s=-0.001)

@@ -10,6 +10,7 @@ controller:
     observed: [false, false, false, false]  # per state, use the observer estimate (appendix B.2.3); read at start-up
     use_friction: true  # add the friction estimate to the torque
     friction_sync: same_stamp  # same_stamp: wait for the estimate of this state (exact, as the lockstep runner); latest: use the newest estimate, at most a period old (one hop less in real time) one of: same_stamp, latest
+    reference_sync: latest  # same_stamp: wait for the reference of this state while references come (lockstep: exact); latest: the newest one of: same_stamp, latest
     filter_hz: 0.0  # control-signal low-pass [Hz], 0 = off (250 on the device) [0.0 .. 100000.0]
     drive_gain: 1.0  # the drive gives drive_gain times its command: the command is divided by it (furuta residual: 1 + gain_error) [0.001 .. 1000.0]
     drive_lag_s: 0.0  # first-order lag of the drive [s], corrected by a lead (1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag) [0.0 .. 1.0]

@@ -20,12 +20,26 @@ starved estimator's backlog through: on a loaded 2-core machine its estimates co
 after their states, and answering those old states gives the plant commands 200-300 ms old,
 which drop the pendulum. In lockstep the plant waits for each command, so no
 state is ever superseded and every sample is exact.
+
+The reference x_ref of a sample is the one in force at its stamp: the newest reference stamped
+at or before it (zero-order hold, the rule the scorer applies to the bag). The bench stamps
+each reference a few periods ahead of the state it answers (``reference_lead_s``), so it is
+usually in before the state of its stamp. With ``reference_sync: same_stamp`` (the lockstep
+graph's setting) a sample also waits until a reference stamped at or after it is in, as long
+as references keep coming (one within :data:`REFERENCE_SOURCE_S` of wall time): the law then
+uses the lockstep runner's reference whatever the bench's lag, and with no bench, or after its
+plan, nothing waits for more than that. With ``latest`` a late reference leaves the previous
+one in force. Up to :data:`MAX_PENDING_REFERENCES` references stamped ahead are kept; one
+stamped before the newest kept (a restarted clock) clears them.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -53,6 +67,7 @@ class ControllerSettings:
     drive_gain: float = 1.0
     drive_lag_s: float = 0.0
     arm_limit: float = 0.0
+    wait_for_reference: bool = False
 
 
 def build_settings(v: dict) -> ControllerSettings:
@@ -69,7 +84,14 @@ def build_settings(v: dict) -> ControllerSettings:
                               v['use_friction'], v['friction_sync'] == 'same_stamp',
                               float(v['filter_hz']), v['swing_up'],
                               int(v['stale_periods']), float(v['sample_time']), *drive,
-                              float(v.get('arm_limit', 0.0)))
+                              float(v.get('arm_limit', 0.0)),
+                              v.get('reference_sync', 'latest') == 'same_stamp')
+
+
+#: references stamped ahead of the states kept (the bench leads by 5 ms; 0.1 s at 1 kHz)
+MAX_PENDING_REFERENCES = 100
+#: with reference_sync: same_stamp, references count as coming while one arrived this recently [s]
+REFERENCE_SOURCE_S = 0.1
 
 
 class StampedControlLoop:
@@ -79,14 +101,17 @@ class StampedControlLoop:
     the law and the filter at the next sample, never inside one.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, clock_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        self._clock_ns = clock_ns  # wall time, for whether references are still coming
+        self._last_reference_wall_ns: int | None = None
         self.latch = FaultLatch()
         self._states: dict[str, dict[int, tuple]] = {'measured': {}, 'estimated': {}}
         self._friction: dict[int, float] = {}
         self._latest_friction = 0.0
         self._latest_estimated: tuple | None = None
         self.late_samples = 0
-        self.reference = np.zeros(4)
+        self.reference = np.zeros(4)  # in force at the last computed sample
+        self._pending_references: collections.deque[tuple[int, np.ndarray]] = collections.deque()
         self._active: ControllerSettings | None = None
         self._law = None
         self._filter: FirstOrderLowPass | None = None
@@ -114,6 +139,46 @@ class StampedControlLoop:
             self.late_samples += 1
         return self._try_compute(s, ns, now=bool(waiting))
 
+    def on_reference(self, s: ControllerSettings, ns: int, x_ref: tuple) -> tuple[int, float] | None:
+        """A reference stamped ``ns``, in force from the first sample stamped at or after ``ns``.
+
+        Returns (stamp, torque) of a sample that waited for it (``reference_sync: same_stamp``).
+        """
+        pending = self._pending_references
+        if pending and ns < pending[-1][0]:  # the publisher's clock went back
+            pending.clear()
+        if len(pending) >= MAX_PENDING_REFERENCES:
+            self.reference = pending.popleft()[1]
+        pending.append((ns, np.asarray(x_ref, dtype=float)))
+        self._last_reference_wall_ns = self._clock_ns()
+        return self.poll(s)
+
+    def poll(self, s: ControllerSettings) -> tuple[int, float] | None:
+        """(stamp, torque) of the waiting sample if it can now be computed, else None.
+
+        It can once its reference came or references stopped coming; the node calls this on its
+        watchdog tick too.
+        """
+        waiting = max(self._states['measured'], default=None)
+        if waiting is None:
+            return None
+        torque = self._try_compute(s, waiting)
+        return None if torque is None else (waiting, torque)
+
+    def _reference_missing(self, s: ControllerSettings, ns: int) -> bool:
+        if not s.wait_for_reference or self._last_reference_wall_ns is None:
+            return False
+        if self._clock_ns() - self._last_reference_wall_ns > REFERENCE_SOURCE_S * 1e9:
+            return False  # no bench, or its plan is done
+        newest = self._pending_references[-1][0] if self._pending_references else None
+        return newest is None or newest < ns
+
+    def _reference_at(self, ns: int) -> np.ndarray:
+        pending = self._pending_references
+        while pending and pending[0][0] <= ns:
+            self.reference = pending.popleft()[1]
+        return self.reference
+
     def on_friction(self, s: ControllerSettings, ns: int, torque_nm: float) -> float | None:
         """The friction estimate of the state stamped ``ns``; the torque if the sample is complete."""
         self._latest_friction = torque_nm
@@ -135,6 +200,8 @@ class StampedControlLoop:
             return None
         if not now and s.use_friction and s.wait_for_friction and ns not in self._friction:
             return None
+        if not now and self._reference_missing(s, ns):
+            return None
         measured = self._states['measured'].pop(ns)
         estimated = self._states['estimated'].pop(ns, self._latest_estimated or measured)
         if not s.use_friction:
@@ -147,9 +214,10 @@ class StampedControlLoop:
             for old in [k for k in buffer if k < ns]:
                 del buffer[old]
         x = np.where(s.observed, estimated, measured)
-        if not all_finite([*x, friction, *self.reference]):
+        x_ref = self._reference_at(ns)
+        if not all_finite([*x, friction, *x_ref]):
             self.latch.trip('non-finite input (state, friction estimate or reference)')
-        torque = self._law.torque(x, self.reference) + friction
+        torque = self._law.torque(x, x_ref) + friction
         if self._filter:
             torque = self._filter.step(torque)
         if math.isfinite(torque):  # a NaN would stay in the lead's state

@@ -1,21 +1,20 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
-The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: for each
-sample it waits for the state it feeds back (measured, or the observer's per ``observed``) and, with
-``use_friction``, the friction estimate of the same stamp (``friction_sync: latest`` takes the
-newest estimate instead, one hop less in real time), until the next state comes (then that one, with
-the newest inputs: ``late_samples``); then ``M = controller(x - x_ref) + F_F`` (section 3.1.3),
-low-pass (``filter_hz``, 0 = off), drive correction (``drive_gain``, ``drive_lag_s``), clamp to
-±u_max/k_u, publish with the state's stamp. Reference from /furuta/reference (zero if none). Safety:
-a NaN or infinite input, or no fresh state for ``stale_periods`` periods once the loop has run (100
-states; not judged right after a stall of this process: ``own_stalls``), latches a fault: the output
-is zero (published every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the
-same way. Status goes to /furuta/status at 10 Hz, with the law's ``phase``: excite, pump or balance.
+The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: per sample
+it waits for the state it feeds back (measured, or the observer's per ``observed``), with
+``use_friction`` the friction estimate of the same stamp (``friction_sync: latest``: the newest)
+and with ``reference_sync: same_stamp`` the reference of that stamp, until the next state comes
+(then that one, with the newest inputs: ``late_samples``); then ``M = controller(x - x_ref) +
+F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
+``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's stamp. Safety: a NaN or infinite
+input, or no fresh state for ``stale_periods`` periods once the loop has run (not judged right
+after a stall of this process: ``own_stalls``), latches a fault: the output is zero (published
+every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status
+goes to /furuta/status at 10 Hz, with the law's ``phase``: excite, pump or balance.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -44,6 +43,8 @@ SPECS = [
     ParamSpec('friction_sync', 'same_stamp', 'same_stamp: wait for the estimate of this state '
               '(exact, as the lockstep runner); latest: use the newest estimate, at most a period '
               'old (one hop less in real time)', choices=('same_stamp', 'latest')),
+    ParamSpec('reference_sync', 'latest', 'same_stamp: wait for the reference of this state while '
+              'references come (lockstep: exact); latest: the newest', choices=('same_stamp', 'latest')),
     ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)',
               0.0, 1e5),
     ParamSpec('drive_gain', 1.0, 'the drive gives drive_gain times its command: the command is '
@@ -59,7 +60,6 @@ SPECS = [
     ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
     REALTIME_PRIORITY,
 ]
-
 
 #: states received before the staleness watchdog arms, and its check interval [s] (staleness over
 #: stale_periods checked every 10 ms: a timer at the loop rate would compete with the states)
@@ -94,7 +94,7 @@ class ControllerNode(Node):
         self.create_timer(0.1, self._publish_status)
 
     def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
-        self.loop.reference = np.array(x)
+        self._publish(self.loop.on_reference(self.settings.current, ns, x))
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float], key: str) -> None:
         if key == 'measured':
@@ -103,14 +103,14 @@ class ControllerNode(Node):
             self._states_seen += 1
             if self._states_seen >= ARM_AFTER_STATES:
                 self._last_state_ns = self._clock_ns()
-        self._publish(ns, self.loop.on_state(self.settings.current, ns, x, key))
+        self._publish((ns, self.loop.on_state(self.settings.current, ns, x, key)))
 
     def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
-        self._publish(ns, self.loop.on_friction(self.settings.current, ns, torque))
+        self._publish((ns, self.loop.on_friction(self.settings.current, ns, torque)))
 
-    def _publish(self, ns: int, torque: float | None) -> None:
-        if torque is not None:
-            self._pub.publish(ns, torque)
+    def _publish(self, sample: tuple[int, float | None] | None) -> None:
+        if sample is not None and sample[1] is not None:
+            self._pub.publish(*sample)
 
     def _clock_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -122,11 +122,11 @@ class ControllerNode(Node):
             self.latch.trip(f'no fresh state for {s.stale_periods} periods')
         if self.latch.active:
             self._pub.publish(now, 0.0)
+        self._publish(self.loop.poll(s))  # a sample whose references stopped coming
 
     def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         cleared = self.latch.clear()
-        self._last_state_ns = None
-        self._states_seen = 0
+        self._last_state_ns, self._states_seen = None, 0
         response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
         return response
 

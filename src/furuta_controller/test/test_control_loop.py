@@ -113,3 +113,113 @@ def test_in_order_samples_are_never_late() -> None:
         assert loop.on_state(s, k, X, 'measured') is None
         assert loop.on_friction(s, k, 0.001) is not None
     assert loop.late_samples == 0
+
+
+def _torque_with_reference(s, x_ref) -> float:
+    return float(s.lq.torque(np.array(X), np.asarray(x_ref, dtype=float)))
+
+
+def test_a_reference_stamped_ahead_waits_for_the_state_of_its_stamp() -> None:
+    """The bench leads by a period: its reference for stamp 2 must not act on the state of stamp 1."""
+    s = build_settings({**VALUES, 'use_friction': False})
+    loop = StampedControlLoop()
+    r1, r2 = (0.1, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0)
+    loop.on_reference(s, 1, r1)
+    loop.on_reference(s, 2, r2)  # in before the state of stamp 1 is computed
+    np.testing.assert_allclose(loop.on_state(s, 1, X, 'measured'), _torque_with_reference(s, r1))
+    np.testing.assert_allclose(loop.on_state(s, 2, X, 'measured'), _torque_with_reference(s, r2))
+    # none newer came: the last one stays in force (zero-order hold, as the scorer reads the bag)
+    np.testing.assert_allclose(loop.on_state(s, 3, X, 'measured'), _torque_with_reference(s, r2))
+
+
+def test_a_late_reference_leaves_the_previous_one_in_force_until_its_stamp() -> None:
+    """State 2 before any reference of stamp <= 2: the one of stamp 1 applies; a later 3 applies at 3."""
+    s = build_settings({**VALUES, 'use_friction': False})
+    loop = StampedControlLoop()
+    r1, r3 = (0.1, 0.0, 0.0, 0.0), (-0.2, 0.0, 0.0, 0.0)
+    loop.on_reference(s, 1, r1)
+    np.testing.assert_allclose(loop.on_state(s, 2, X, 'measured'), _torque_with_reference(s, r1))
+    loop.on_reference(s, 3, r3)
+    np.testing.assert_allclose(loop.on_state(s, 3, X, 'measured'), _torque_with_reference(s, r3))
+
+
+def test_a_reference_clock_that_goes_back_clears_what_waited() -> None:
+    """A restarted bench (its stamps start again) must not leave references from the old clock waiting."""
+    s = build_settings({**VALUES, 'use_friction': False})
+    loop = StampedControlLoop()
+    loop.on_reference(s, 5_000, (0.5, 0.0, 0.0, 0.0))  # never reached: the clock restarts
+    r_new = (0.05, 0.0, 0.0, 0.0)
+    loop.on_reference(s, 10, r_new)
+    np.testing.assert_allclose(loop.on_state(s, 20, X, 'measured'), _torque_with_reference(s, r_new))
+
+
+def test_references_waiting_beyond_the_bound_come_into_force_oldest_first() -> None:
+    """A reference clock far ahead of the states cannot grow the buffer: the oldest then applies."""
+    from furuta_controller.control_loop import MAX_PENDING_REFERENCES
+    s = build_settings({**VALUES, 'use_friction': False})
+    loop = StampedControlLoop()
+    for k in range(MAX_PENDING_REFERENCES + 1):
+        loop.on_reference(s, 1_000 + k, (0.001 * k, 0.0, 0.0, 0.0))
+    np.testing.assert_allclose(loop.on_state(s, 1, X, 'measured'),
+                               _torque_with_reference(s, (0.0, 0.0, 0.0, 0.0)))
+
+
+class FakeClock:
+    """Wall time [ns] the test moves."""
+
+    def __init__(self) -> None:
+        self.ns = 0
+
+    def __call__(self) -> int:
+        """Now [ns]."""
+        return self.ns
+
+
+def test_same_stamp_reference_sync_waits_for_the_reference_of_the_state() -> None:
+    """reference_sync: same_stamp: the state of stamp 2 waits until the reference of stamp 2 is in."""
+    s = build_settings({**VALUES, 'use_friction': False, 'reference_sync': 'same_stamp'})
+    assert s.wait_for_reference
+    loop = StampedControlLoop(clock_ns=FakeClock())
+    r1, r2 = (0.1, 0.0, 0.0, 0.0), (0.2, 0.0, 0.0, 0.0)
+    assert loop.on_reference(s, 1, r1) is None
+    np.testing.assert_allclose(loop.on_state(s, 1, X, 'measured'), _torque_with_reference(s, r1))
+    assert loop.on_state(s, 2, X, 'measured') is None  # the bench is late: wait
+    stamp, torque = loop.on_reference(s, 2, r2)
+    assert stamp == 2
+    np.testing.assert_allclose(torque, _torque_with_reference(s, r2))
+
+
+def test_same_stamp_reference_sync_stops_waiting_when_references_stop() -> None:
+    """No reference for longer than REFERENCE_SOURCE_S (the bench's plan ended): the previous one holds."""
+    from furuta_controller.control_loop import REFERENCE_SOURCE_S
+    s = build_settings({**VALUES, 'use_friction': False, 'reference_sync': 'same_stamp'})
+    clock = FakeClock()
+    loop = StampedControlLoop(clock_ns=clock)
+    r1 = (0.1, 0.0, 0.0, 0.0)
+    loop.on_reference(s, 1, r1)
+    assert loop.on_state(s, 2, X, 'measured') is None
+    clock.ns += int(0.5 * REFERENCE_SOURCE_S * 1e9)
+    assert loop.poll(s) is None  # still within the window: references may come yet
+    clock.ns += int(REFERENCE_SOURCE_S * 1e9)
+    stamp, torque = loop.poll(s)  # the node's watchdog tick
+    assert stamp == 2
+    np.testing.assert_allclose(torque, _torque_with_reference(s, r1))
+    # and from now on nothing waits (no fresh references)
+    np.testing.assert_allclose(loop.on_state(s, 3, X, 'measured'), _torque_with_reference(s, r1))
+
+
+@pytest.mark.parametrize('sync', ['same_stamp', 'latest'])
+def test_without_any_reference_nothing_waits(sync: str) -> None:
+    """A graph without a bench: states are answered at once against the zero reference."""
+    s = build_settings({**VALUES, 'use_friction': False, 'reference_sync': sync})
+    loop = StampedControlLoop(clock_ns=FakeClock())
+    np.testing.assert_allclose(loop.on_state(s, 1, X, 'measured'), lq_torque(s, X))
+
+
+def test_latest_reference_sync_never_waits_for_a_late_reference() -> None:
+    """reference_sync: latest answers the state at once with the reference in force."""
+    s = build_settings({**VALUES, 'use_friction': False, 'reference_sync': 'latest'})
+    loop = StampedControlLoop(clock_ns=FakeClock())
+    r1 = (0.1, 0.0, 0.0, 0.0)
+    loop.on_reference(s, 1, r1)
+    np.testing.assert_allclose(loop.on_state(s, 2, X, 'measured'), _torque_with_reference(s, r1))

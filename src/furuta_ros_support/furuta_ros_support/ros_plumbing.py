@@ -289,17 +289,19 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None, *,
 
 
 def _drain(executor: Any, progress: Callable[[], int], limit_s: float) -> None:
-    """Take what is already queued: spin until 0.1 s brings no progress, or ``limit_s``."""
+    """Take what is already queued: spin until three non-blocking spins in a row take nothing.
+
+    A spin that takes nothing without waiting means no reader holds a message: the backlog from
+    before the stop is written. Waiting for the stream to go quiet instead held the drain for
+    all of ``limit_s`` against a graph that keeps publishing (a lockstep loop after the
+    bench's plan). Three, since a spin may run a timer instead of taking a message.
+    """
     import time
-    deadline, last = time.monotonic() + limit_s, progress()
-    while time.monotonic() < deadline:
-        quiet_until = time.monotonic() + 0.1
-        while time.monotonic() < quiet_until:
-            executor.spin_once(timeout_sec=0.02)
+    deadline, last, idle = time.monotonic() + limit_s, progress(), 0
+    while idle < 3 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.0)
         taken = progress()
-        if taken == last:
-            return
-        last = taken
+        idle, last = (idle + 1 if taken == last else 0), taken
 
 
 def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *,
@@ -311,8 +313,8 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
     context down at once, and a callback still running then failed on its next publish (logged
     as FATAL "Exception in 'timers' callback ... publisher's context is invalid"). With
     ``drain`` (a count of what the nodes have taken, e.g. the recorder's messages) the spin goes
-    on after the signal until a 0.1 s stretch adds nothing, for at most ``drain_s``: what DDS
-    had already delivered to the readers' queues is taken, not dropped.
+    on after the signal until the readers' queues are empty, for at most ``drain_s``: what DDS
+    had already delivered to them is taken, not dropped (:func:`_drain`).
     """
     stop = _StopSignal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

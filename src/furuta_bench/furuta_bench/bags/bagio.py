@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -17,9 +18,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from furuta_bench.sim.lockstep import Tape
-from furuta_bench.sim.scenario import scenario_to_mapping
 from furuta_ros_support import cdr
+
+if TYPE_CHECKING:  # the runner pulls in python-control and scipy.signal: not for a recorder
+    from furuta_bench.sim.lockstep import Tape
 
 #: The topic contract (README): topic -> message type.
 CONTRACT: dict[str, str] = {
@@ -99,6 +101,8 @@ def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, stora
     time in ns from 0. The cycle window is marked on /furuta/cycle; the scenario goes into the
     bag's custom metadata (``furuta.scenario``, YAML).
     """
+    from furuta_bench.sim.scenario import scenario_to_mapping
+
     if not isinstance(decimate, int) or decimate < 1:
         raise ValueError(f'decimate = {decimate!r}: must be a whole number >= 1')
     if storage not in STORAGES:

@@ -27,6 +27,18 @@ from rosbags.rosbag2 import Writer
 from furuta_bench.bags.bagio import STORAGES, typestore
 
 SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
+#: libyaml's loader and dumper where PyYAML has them: a commit every half second rewrites
+#: metadata.yaml, and the pure-Python dumper made that as costly as writing the messages
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+
+
+def _load(text: str) -> dict:
+    return yaml.load(text, Loader=_LOADER)  # noqa: S506 (a safe loader)
+
+
+def _dump(doc: dict, **kwargs: object) -> str:
+    return yaml.dump(doc, Dumper=_DUMPER, **kwargs)
 
 
 class SegmentedBagWriter:
@@ -162,10 +174,10 @@ class SegmentedBagWriter:
         seg_dir = self._closing
         meta_path = seg_dir / 'metadata.yaml'
         if meta_path.exists():
-            seg = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
-            (seg_dir / 'segment.yaml').write_text(yaml.safe_dump(seg))
+            seg = _load(meta_path.read_text())['rosbag2_bagfile_information']
+            (seg_dir / 'segment.yaml').write_text(_dump(seg))
             meta_path.unlink()
-        seg = yaml.safe_load((seg_dir / 'segment.yaml').read_text())
+        seg = _load((seg_dir / 'segment.yaml').read_text())
         src = seg_dir / seg['relative_file_paths'][0]
         dst = self.path / f'{self.path.name}_{self._segment_count}{SUFFIX[self.storage]}'
         if src.exists():
@@ -213,5 +225,5 @@ class SegmentedBagWriter:
             'compression_mode': '', 'files': [], 'ros_distro': 'rosbags'}
         meta['custom_data'] = {**self.custom_data, 'furuta.recording': state}
         tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': meta}, sort_keys=False))
+        tmp.write_text(_dump({'rosbag2_bagfile_information': meta}, sort_keys=False))
         os.replace(tmp, self.path / 'metadata.yaml')

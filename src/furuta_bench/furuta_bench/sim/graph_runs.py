@@ -78,7 +78,8 @@ def bench_on_graph(bag: str | pathlib.Path, *, cycles: list[str], scheme: str, d
                                                 if plant_params_file else {})}, None),
         # the scheme from the start: the bench's switch to it is then no change mid-run
         (['furuta_friction', 'friction_estimator'], {'model': scheme}, loop_params_file),
-        (['furuta_controller', 'controller'], {'use_sim_time': 'true'}, loop_params_file),
+        (['furuta_controller', 'controller'], {'use_sim_time': 'true', 'reference_sync': 'same_stamp'},
+         loop_params_file),
     ]
     extra = node_params or {}
     procs = [_start([*exe, *_ros_args({**p, **extra.get(exe[1], {})}, f)], logs / f'{exe[1]}.log', env)
