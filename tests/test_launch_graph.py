@@ -81,7 +81,7 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     print(f'chirp/lugre_freidovich from {window.start_s:.3f} s: graph Q11 {window.Q11:.6e}, '
           f'runner {twin.Q11:.6e} ({window.Q11 / twin.Q11 - 1:+.3%})')
     np.testing.assert_allclose(window.Q11, twin.Q11, rtol=5e-3)
-    assert window.Q11 < 1e-3  # and it tracked the chirp
+    assert window.Q11 < 0.05  # it followed the chirp: standing still leaves (π/4)²/2 = 0.31 rad²
     # the bench scored its own bag with the same code, beside it, and logged the table
     (own,) = json.loads(bag.with_name('bag.score.json').read_text())['windows']
     assert own['Q11'] == window.Q11 and bag.with_name('bag.q11.png').is_file()

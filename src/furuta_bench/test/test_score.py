@@ -220,3 +220,13 @@ def test_experiment_sequencer_gives_the_chapter_4_moments() -> None:
     assert p.step(10 ** 6, 0.8, 0.0).torque == pytest.approx(5.0 * 0.5 / 10.0)
     with pytest.raises(ValueError, match="experiment = 'wobble'"):
         ExperimentSequencer('wobble', [1.0], 1, duration_s=1.0, settle_s=0.0)
+
+
+def test_states_missing_inside_a_window_are_counted() -> None:
+    """Every 1 ms, 80 lost after 683 ms and 2 after 790 ms: 82 missing; a held duplicate is none."""
+    ms = 1_000_000
+    t = np.array([0, 0] + [k * ms for k in range(1, 684)] + [k * ms for k in range(764, 791)]
+                 + [k * ms for k in range(793, 900)])
+    assert score.missing_states(t, float(ms)) == 80 + 2
+    assert score.missing_states(np.arange(0, 100) * ms, float(ms)) == 0
+    assert score.missing_states(np.array([5 * ms]), float(ms)) == 0

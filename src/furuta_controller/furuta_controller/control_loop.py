@@ -29,13 +29,11 @@ graph's setting) a sample also waits until a reference stamped at or after it is
 as references keep coming (one within :data:`REFERENCE_SOURCE_S` of wall time): the law then
 uses the lockstep runner's reference whatever the bench's lag, and with no bench, or after its
 plan, nothing waits for more than that. With ``latest`` a late reference leaves the previous
-one in force. Up to :data:`MAX_PENDING_REFERENCES` references stamped ahead are kept; one
-stamped before the newest kept (a restarted clock) clears them.
+one in force (:class:`~furuta_ros_support.references_by_stamp.ReferencesByStamp`).
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 import time
@@ -44,6 +42,7 @@ from collections.abc import Callable
 import numpy as np
 
 from furuta_plant_sim.model import FurutaParams
+from furuta_ros_support.references_by_stamp import ReferencesByStamp
 
 from .filters import DriveCompensation, FirstOrderLowPass
 from .lq import LQDesign, design_lq
@@ -88,8 +87,6 @@ def build_settings(v: dict) -> ControllerSettings:
                               v.get('reference_sync', 'latest') == 'same_stamp')
 
 
-#: references stamped ahead of the states kept (the bench leads by 5 ms; 0.1 s at 1 kHz)
-MAX_PENDING_REFERENCES = 100
 #: with reference_sync: same_stamp, references count as coming while one arrived this recently [s]
 REFERENCE_SOURCE_S = 0.1
 
@@ -110,8 +107,7 @@ class StampedControlLoop:
         self._latest_friction = 0.0
         self._latest_estimated: tuple | None = None
         self.late_samples = 0
-        self.reference = np.zeros(4)  # in force at the last computed sample
-        self._pending_references: collections.deque[tuple[int, np.ndarray]] = collections.deque()
+        self.references = ReferencesByStamp()
         self._active: ControllerSettings | None = None
         self._law = None
         self._filter: FirstOrderLowPass | None = None
@@ -144,12 +140,7 @@ class StampedControlLoop:
 
         Returns (stamp, torque) of a sample that waited for it (``reference_sync: same_stamp``).
         """
-        pending = self._pending_references
-        if pending and ns < pending[-1][0]:  # the publisher's clock went back
-            pending.clear()
-        if len(pending) >= MAX_PENDING_REFERENCES:
-            self.reference = pending.popleft()[1]
-        pending.append((ns, np.asarray(x_ref, dtype=float)))
+        self.references.add(ns, x_ref)
         self._last_reference_wall_ns = self._clock_ns()
         return self.poll(s)
 
@@ -170,14 +161,8 @@ class StampedControlLoop:
             return False
         if self._clock_ns() - self._last_reference_wall_ns > REFERENCE_SOURCE_S * 1e9:
             return False  # no bench, or its plan is done
-        newest = self._pending_references[-1][0] if self._pending_references else None
+        newest = self.references.newest_ns
         return newest is None or newest < ns
-
-    def _reference_at(self, ns: int) -> np.ndarray:
-        pending = self._pending_references
-        while pending and pending[0][0] <= ns:
-            self.reference = pending.popleft()[1]
-        return self.reference
 
     def on_friction(self, s: ControllerSettings, ns: int, torque_nm: float) -> float | None:
         """The friction estimate of the state stamped ``ns``; the torque if the sample is complete."""
@@ -214,7 +199,7 @@ class StampedControlLoop:
             for old in [k for k in buffer if k < ns]:
                 del buffer[old]
         x = np.where(s.observed, estimated, measured)
-        x_ref = self._reference_at(ns)
+        x_ref = self.references.at(ns)
         if not all_finite([*x, friction, *x_ref]):
             self.latch.trip('non-finite input (state, friction estimate or reference)')
         torque = self._law.torque(x, x_ref) + friction

@@ -155,7 +155,7 @@ def test_a_reference_clock_that_goes_back_clears_what_waited() -> None:
 
 def test_references_waiting_beyond_the_bound_come_into_force_oldest_first() -> None:
     """A reference clock far ahead of the states cannot grow the buffer: the oldest then applies."""
-    from furuta_controller.control_loop import MAX_PENDING_REFERENCES
+    from furuta_ros_support.references_by_stamp import MAX_PENDING_REFERENCES
     s = build_settings({**VALUES, 'use_friction': False})
     loop = StampedControlLoop()
     for k in range(MAX_PENDING_REFERENCES + 1):

@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from furuta_interfaces.msg import FrictionEstimate
 from furuta_ros_support import cdr
+from furuta_ros_support.references_by_stamp import ReferencesByStamp
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     PUBLISHER_QOS,
@@ -86,7 +87,7 @@ class FrictionEstimatorNode(Node):
         self._estimator = make_estimator(self._active.model, self._active.params,
                                          self._active.sample_time)
         self._last_output = 0.0
-        self._reference = (0.0, 0.0)
+        self._references = ReferencesByStamp()  # the one in force at each state's stamp
         self._last_torque = 0.0
         self._pub = self.create_publisher(FrictionEstimate, '/furuta/friction_estimate',
                                           PUBLISHER_QOS)
@@ -109,7 +110,7 @@ class FrictionEstimatorNode(Node):
         self._source = source
 
     def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
-        self._reference = (x[0], x[1])
+        self._references.add(ns, x)
 
     def _on_torque(self, ns: int, torque: float) -> None:
         self._last_torque = torque
@@ -130,10 +131,10 @@ class FrictionEstimatorNode(Node):
             self.get_logger().info(f'friction model now {settings.model}')
         # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
         control = self._last_torque - self._last_output
-        track = 1.0 if self._tracking else 0.0
+        track, x_ref = (1.0 if self._tracking else 0.0), self._references.at(ns)
         torque = self._estimator.step(phi_dot, control=control,
-                                      position_error=track * (phi - self._reference[0]),
-                                      velocity_error=track * (phi_dot - self._reference[1]),
+                                      position_error=track * (phi - x_ref[0]),
+                                      velocity_error=track * (phi_dot - x_ref[1]),
                                       position=phi)
         self._last_output = torque
         self._pub.publish(cdr.encode_friction(ns, settings.model, torque, self._estimator.z,

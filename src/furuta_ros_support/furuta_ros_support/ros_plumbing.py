@@ -38,10 +38,11 @@ from .parameter_spec import ParamSpec
 
 #: readers: reliable, depth 10: what the measured rates of the notes were taken with
 CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: writers: depth 100 (0.1 s at 1 kHz), so a recorder falling briefly behind loses nothing (a
+#: writers: depth 1000 (1 s at 1 kHz), so a recorder falling behind for a while loses nothing (a
 #: reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is
-#: full); the loop's readers keep their own short queues
-PUBLISHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: full; depth 100 lost 80 consecutive periods of every topic to a recorder stalled on a loaded
+#: 2-core machine); the loop's readers keep their own short queues
+PUBLISHER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: readers for which every state is one integration step (friction estimator, observer): 1 s at
 #: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
 #: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine

@@ -119,6 +119,15 @@ def reference_at(t_ref: np.ndarray, x_ref: np.ndarray, t: np.ndarray) -> tuple[n
     return x_ref[np.clip(idx, 0, None)], covered
 
 
+def missing_states(t_ns: np.ndarray, period_ns: float) -> int:
+    """States missing from stamps ``t_ns`` that should come every ``period_ns`` (gaps over 1.5 periods)."""
+    if len(t_ns) < 2 or not period_ns > 0:
+        return 0
+    steps = np.diff(t_ns)
+    gaps = steps[steps > 1.5 * period_ns]
+    return int(np.sum(np.round(gaps / period_ns) - 1))
+
+
 def score_bag(path: str | pathlib.Path, *, state_topic: str = STATE_TOPIC,
               problems: list[str] | None = None) -> list[WindowScore]:
     """Q over every marked window of one bag; problems are appended to ``problems``."""
@@ -155,12 +164,17 @@ def score_bag(path: str | pathlib.Path, *, state_topic: str = STATE_TOPIC,
         problems.append(f'{where}: no {CYCLE_TOPIC} markers: the whole bag is scored as one window')
         windows = [{'cycle': 'unmarked', 'scheme': scheme, 'repeat': 0,
                     'start_ns': int(t[0]), 'end_ns': int(t[-1]) + 1}]
+    steps = np.diff(t)
+    period = float(np.median(steps[steps > 0])) if np.any(steps > 0) else 0.0
     out = []
     for w in windows:
         # the window is [start, end): the END marker carries the first stamp after the cycle
         i0, i1 = np.searchsorted(t, [w['start_ns'], w['end_ns']], side='left')
         ref, covered = reference_at(t_ref, x_ref, t[i0:i1])
         label = f'{where}: window {_label((w["cycle"], w["scheme"], w["repeat"]))}'
+        if (lost := missing_states(t[i0:i1], period)) > 0:
+            problems.append(f'{label}: {lost} states missing inside it (the recording has gaps, the '
+                            f'longest {np.diff(t[i0:i1]).max() * 1e-6:.0f} ms); scored on those recorded')
         if not covered.all():
             problems.append(f'{label}: {int((~covered).sum())} states before the first reference; '
                             'left out')
