@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from bags import anyreader_payloads  # noqa: E402
-from graph import FURUTA, Graph  # noqa: E402
+from graph import FURUTA, Graph, wait_for  # noqa: E402
 
 from furuta_bench.analysis import score  # noqa: E402
 from furuta_bench.bags import (
@@ -108,6 +108,14 @@ def test_a_recorder_started_after_the_markers_were_published_still_records_them(
     assert [(m['event'], m['stamp_ns']) for m in markers] == [(0, 10**9), (1, 3 * 10**9)]
 
 
+def wait_until_recorded(out: pathlib.Path, topic: str, count: int, timeout_s: float) -> None:
+    """Until the recorder's bag at ``out`` holds ``count`` messages of ``topic``, or ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    wait_for(lambda: (out / 'metadata.yaml').exists(), timeout_s)
+    wait_for(lambda: len(anyreader_payloads(out).get(topic, [])) >= count,
+             max(0.0, deadline - time.monotonic()))
+
+
 def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """SIGKILL of the recorder mid-run: all but the last second stays readable.
@@ -122,13 +130,7 @@ def test_recorder_killed_with_sigkill_leaves_all_but_the_last_second_readable(
         player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20',
                                   '--topics', '/furuta/measured_state', '/furuta/arm_torque')
         time.sleep(1.0)  # the player waits for the recorder, then plays 8 s
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and not (out / 'metadata.yaml').exists():
-            time.sleep(0.1)
-        # kill well inside the played stretch
-        while time.monotonic() < deadline and len(anyreader_payloads(out).get(
-                '/furuta/measured_state', [])) < 1000:
-            time.sleep(0.2)
+        wait_until_recorded(out, '/furuta/measured_state', 1000, 30)  # well inside the played stretch
         time.sleep(0.35)  # away from the commit just seen: late in a segment, the worse case
         killed_at_ns = time.time_ns()
         os.killpg(rec.pid, signal.SIGKILL)
@@ -158,12 +160,7 @@ def test_recorder_stopped_with_sigint_while_messages_flow_closes_promptly_and_ke
         rec = start_recorder(graph, out, '/furuta/measured_state')
         player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20',
                                   '--topics', '/furuta/measured_state')
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (out / 'metadata.yaml').exists():
-            time.sleep(0.1)
-        while time.monotonic() < deadline and len(anyreader_payloads(out).get(
-                '/furuta/measured_state', [])) < 1000:
-            time.sleep(0.2)
+        wait_until_recorded(out, '/furuta/measured_state', 1000, 60)
         os.killpg(rec.pid, signal.SIGINT)
         stopped = time.monotonic()
         code = rec.wait(timeout=30)
