@@ -79,12 +79,13 @@ def twin_scenario(window: WindowScore, *, first: bool, settle_s: float, sample_t
         'estimator.model': window.scheme})
 
 
-def state_before(bag: str | pathlib.Path, t_s: float) -> tuple[float, float, float, float]:
-    """The bag's measured state stamped last at or before ``t_s`` [s]."""
-    t_ns, x = furuta_states(read_bag(bag, topics=[STATE_TOPIC]).topics[STATE_TOPIC])
+def state_before(states: tuple[np.ndarray, np.ndarray], t_s: float,
+                 where: str) -> tuple[float, float, float, float]:
+    """The state stamped last at or before ``t_s`` [s] among ``states`` (stamps [ns], values)."""
+    t_ns, x = states
     i = int(np.searchsorted(np.asarray(t_ns), int(round(t_s * 1e9)), side='right')) - 1
     if i < 0:
-        raise ValueError(f'{bag}: no {STATE_TOPIC} at or before {t_s:.3f} s')
+        raise ValueError(f'{where}: no {STATE_TOPIC} at or before {t_s:.3f} s')
     return tuple(float(v) for v in x[i])
 
 
@@ -96,11 +97,15 @@ def twin_scores(windows: list[WindowScore], out: str | pathlib.Path, *, settle_s
     """
     out = pathlib.Path(out)
     first_start = min(w.start_s for w in windows)
+    states: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # each bag read once
     scores = []
     for i, w in enumerate(windows):
         first = w.start_s == first_start
+        if not first and w.bag not in states:
+            states[w.bag] = furuta_states(read_bag(w.bag, topics=[STATE_TOPIC]).topics[STATE_TOPIC])
         scenario = twin_scenario(w, first=first, settle_s=settle_s, sample_time=sample_time,
-                                 settle_state=None if first else state_before(w.bag, w.start_s - settle_s))
+                                 settle_state=None if first else
+                                 state_before(states[w.bag], w.start_s - settle_s, w.bag))
         bag = write_tape(simulate(scenario=scenario), out / f'{i:02d}_{w.cycle}_{w.scheme}_r{w.repeat}',
                          repeat=w.repeat)
         problems: list[str] = []
