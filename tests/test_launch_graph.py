@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import re
 import signal
 import subprocess
 import time
@@ -15,35 +14,10 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from graph import FURUTA, read_lines_in_background, wait_for  # noqa: E402
+from graph import FURUTA, alive, launch, read_lines_in_background, started_pids, wait_for  # noqa: E402
 
 from furuta_bench.analysis.score import score_bag  # noqa: E402
 from furuta_bench.sim import runner_twin  # noqa: E402
-
-
-def launch(env: dict[str, str], log_dir: pathlib.Path, *args: str) -> subprocess.Popen:
-    """`furuta launch ARGS` with its output on a pipe, in a session of its own."""
-    return subprocess.Popen([str(FURUTA), 'launch', *args, '--log-dir', str(log_dir)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
-
-
-def started_pids(lines: list[str]) -> dict[str, list[int]]:
-    """Label -> pids, from the launcher's 'X started (pid N)' reports."""
-    pids: dict[str, list[int]] = {}
-    for line in lines:
-        if match := re.fullmatch(r'\[launch\] (\S+) started \(pid (\d+)\)', line):
-            pids.setdefault(match.group(1), []).append(int(match.group(2)))
-    return pids
-
-
-def alive(pid: int) -> bool:
-    """True while a process of that pid exists."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(

@@ -8,6 +8,7 @@ from ament_index_python.packages import get_package_share_directory
 
 pytest.importorskip('rclpy')
 
+from furuta_bench.display.joint_state_node import SPECS as JOINT_STATES
 from furuta_bench.sequencer import BENCH_SPECS as BENCH
 from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
@@ -23,6 +24,7 @@ from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM
     ('furuta_plant_sim', 'plant_sim', PLANT_SIM),
     ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE),
     ('furuta_bench', 'bench', BENCH),
+    ('furuta_bench', 'joint_states', JOINT_STATES),
 ])
 def test_parameter_file_matches_the_declarations(package: str, node: str, specs: list) -> None:
     """Installed share/<pkg>/config/<node>.yaml in ros__parameters form."""

@@ -10,6 +10,7 @@ import pathlib
 
 import yaml
 
+from furuta_bench.display.joint_state_node import SPECS as JOINT_STATES
 from furuta_bench.sequencer import BENCH_SPECS as BENCH
 from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
@@ -23,11 +24,12 @@ NODES = [('furuta_friction', 'friction_estimator', parameter_specs()),
          ('furuta_controller', 'observer', OBSERVER),
          ('furuta_plant_sim', 'plant_sim', PLANT_SIM),
          ('furuta_hw_bridge', 'hw_bridge', HW_BRIDGE),
-         ('furuta_bench', 'bench', BENCH)]
+         ('furuta_bench', 'bench', BENCH),
+         ('furuta_bench', 'joint_states', JOINT_STATES)]
 
 
 def main() -> None:
-    """Write the six files."""
+    """Write the seven files."""
     for package, node, specs in NODES:
         lines = [f'# Parameters of the {node} node, written by tools/write_param_files.py from its',
                  '# declarations (the defaults are the built-in ones):',

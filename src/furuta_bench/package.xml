@@ -14,6 +14,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>furuta_interfaces</exec_depend>
   <exec_depend>furuta_ros_support</exec_depend>
   <exec_depend>furuta_controller</exec_depend>
@@ -22,6 +23,8 @@
   <exec_depend>furuta_hw_bridge</exec_depend>
   <!-- the launch files (share/furuta_bench/launch) on a stock Jazzy -->
   <exec_depend>ros2launch</exec_depend>
+  <!-- the URDF shown from /joint_states (share/furuta_bench/urdf), behind the launch files' robot_state_publisher:=true -->
+  <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -14,6 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.yaml')),
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -28,6 +29,7 @@ setup(
             'player = furuta_bench.bags.player_node:main',
             'bench = furuta_bench.bench_node:main',
             'composed_graph = furuta_bench.composed_graph_node:main',
+            'joint_states = furuta_bench.display.joint_state_node:main',
         ],
     },
 )

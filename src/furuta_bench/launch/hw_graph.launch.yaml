@@ -7,6 +7,8 @@ launch:
 - arg: {name: sample_time, default: '0.002', description: 'the loop period [s]: the board sends a frame every period'}
 - arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling)'}
 - arg: {name: friction_sync, default: latest, description: 'same_stamp or latest (one hop less in real time)'}
+- arg: {name: joint_states, default: 'false', description: 'true: /joint_states at 50 Hz for a display (furuta_bench joint_states), off the loop path'}
+- arg: {name: robot_state_publisher, default: 'false', description: 'true: robot_state_publisher with the URDF of share/furuta_bench/urdf (needs joint_states:=true; for rviz2 or Foxglove)'}
 - let: {name: lockstep, value: 'false'}
 - let: {name: reference_sync, value: latest}
 - node:

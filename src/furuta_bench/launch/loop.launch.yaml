@@ -1,6 +1,8 @@
 # The loop nodes shared by the simulated and the hardware graph: observer, friction_estimator,
 # controller. Included by sim_graph.launch.yaml and hw_graph.launch.yaml, which declare the
-# arguments used here. Any of them ending ends the launch (on_exit: shutdown).
+# arguments used here. Any of them ending ends the launch (on_exit: shutdown). The display nodes
+# behind joint_states and robot_state_publisher read the loop and write nothing it reads; their
+# end does not end the launch.
 launch:
 - node:
     pkg: furuta_controller
@@ -30,3 +32,16 @@ launch:
     - {name: reference_sync, value: $(var reference_sync)}
     - {name: use_sim_time, value: $(var lockstep)}
     - {name: realtime_priority, value: $(var realtime_priority)}
+- node:
+    pkg: furuta_bench
+    exec: joint_states
+    name: joint_states
+    if: $(var joint_states)
+- node:
+    pkg: robot_state_publisher
+    exec: robot_state_publisher
+    name: robot_state_publisher
+    if: $(var robot_state_publisher)
+    param:
+    - {name: robot_description, value: "$(file-content '$(find-pkg-share furuta_bench)/urdf/furuta_pendulum.urdf')"}
+    - {name: use_sim_time, value: $(var lockstep)}

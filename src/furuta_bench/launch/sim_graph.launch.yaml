@@ -8,6 +8,8 @@ launch:
 - arg: {name: sample_time, default: '0.001', description: 'the loop period of observer, estimator and controller [s]: 1 / rate_hz'}
 - arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling; ignored in lockstep)'}
 - arg: {name: friction_sync, default: same_stamp, description: 'same_stamp: the controller waits for the estimate of each state; latest: takes the newest'}
+- arg: {name: joint_states, default: 'false', description: 'true: /joint_states at 50 Hz for a display (furuta_bench joint_states), off the loop path'}
+- arg: {name: robot_state_publisher, default: 'false', description: 'true: robot_state_publisher with the URDF of share/furuta_bench/urdf (needs joint_states:=true; for rviz2 or Foxglove)'}
 - let: {name: clock_mode, value: lockstep, if: $(var lockstep)}
 - let: {name: clock_mode, value: realtime, unless: $(var lockstep)}
 # in lockstep the controller also waits for the bench's reference of each state: exact, as the runner

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pathlib
 
 import pytest
+import yaml
 
 from furuta_bench.launching.description import (
     LaunchFileError,
@@ -74,6 +75,25 @@ def test_the_hardware_graph_takes_the_port() -> None:
     assert params(plan, 'controller')['use_sim_time'] == 'false'
 
 
+@pytest.mark.parametrize('graph', ['sim_graph.launch.yaml', 'hw_graph.launch.yaml'])
+def test_the_display_nodes_are_behind_their_arguments(graph: str) -> None:
+    """joint_states:=true adds /joint_states; robot_state_publisher:=true adds it with the URDF.
+
+    robot_description is the file's content ($(file-content '$(find-pkg-share ...)/urdf/...'),
+    nested as ros2/demos' dummy_robot_bringup writes it), handed over as one YAML string; neither
+    display node ends the launch when it ends.
+    """
+    assert {'joint_states', 'robot_state_publisher'} & {n.executable for n in load(graph).nodes} == set()
+    plan = load(graph, joint_states='true', robot_state_publisher='true')
+    display = plan.nodes[-2:]
+    assert [n.executable for n in display] == ['joint_states', 'robot_state_publisher']
+    assert not any(n.shutdown_on_exit for n in display)
+    urdf_text = (LAUNCH.parent / 'urdf' / 'furuta_pendulum.urdf').read_text()
+    description = params(plan, 'robot_state_publisher')['robot_description']
+    assert yaml.safe_load(description) == urdf_text  # what `-p robot_description:=...` parses to
+    assert params(plan, 'robot_state_publisher')['use_sim_time'] == params(plan, 'controller')['use_sim_time']
+
+
 def write(tmp_path: pathlib.Path, text: str) -> pathlib.Path:
     """A launch file in ``tmp_path`` with ``text``."""
     path = tmp_path / 'x.launch.yaml'
@@ -94,6 +114,11 @@ def write(tmp_path: pathlib.Path, text: str) -> pathlib.Path:
     ('launch:\n- node: {exec: b}\n', {}, "missing key 'pkg'"),
     ('launch:\n- node: {pkg: a, exec: b, param: [{name: x}]}\n', {}, 'each param needs name and value'),
     ('nodes: []\n', {}, 'expected one key `launch`'),
+    ("launch:\n- node: {pkg: a, exec: b, param: [{name: d, value: \"$(file-content '/nope/x.urdf')\"}]}\n",
+     {},
+     '$(file-content /nope/x.urdf): No such file or directory'),
+    ('launch:\n- node: {pkg: $(var a, exec: b}\n', {}, 'unclosed substitution'),
+    ("launch:\n- node: {pkg: \"$(var 'a)\", exec: b}\n", {}, 'No closing quotation'),
 ])
 def test_refusals_name_what_is_wrong(tmp_path: pathlib.Path, text: str, arguments: dict,
                                      message: str) -> None:
@@ -123,3 +148,15 @@ def test_command_line_arguments() -> None:
         'model': 'dahl', 'cycles': '[zero, step]'}
     with pytest.raises(LaunchFileError, match="'model=dahl': expected name:=value"):
         parse_launch_arguments(['model=dahl'])
+
+
+def test_substitutions_nest_and_values_are_not_read_again(tmp_path: pathlib.Path) -> None:
+    """Innermost first ($(file-content '$(var dir)/f')); a value that looks like one stays text."""
+    (tmp_path / 'f').write_text('inside\n')
+    path = write(tmp_path, 'launch:\n'
+                 '- arg: {name: dir}\n- arg: {name: raw}\n'
+                 "- node: {pkg: a, exec: b, name: \"$(var raw)\", "
+                 "param: [{name: d, value: \"<$(file-content '$(var dir)/f')>\"}]}\n")
+    (node,) = load_launch_file(path, {'dir': str(tmp_path), 'raw': '$(var dir)'}, find_share=share).nodes
+    assert node.name == '$(var dir)'
+    assert yaml.safe_load(dict(node.params)['d']) == '<inside\n>'

@@ -14,6 +14,11 @@ from typing import Any
 ErrorFactory = Callable[[str, Any, str], Exception]
 
 
+def value_error(field: str, value: Any, reason: str) -> ValueError:
+    """A plain ValueError naming the field and the value (for cores without an error class)."""
+    return ValueError(f'{field} = {value!r}: {reason}')
+
+
 def build_from_mapping(cls: type, values: Mapping[str, Any], error: ErrorFactory, what: str) -> Any:
     """``cls(**values)``, refusing any key that is not a field of ``cls`` by name."""
     known = {f.name for f in dataclasses.fields(cls)}
@@ -35,3 +40,11 @@ def require_finite_numbers(obj: Any, error: ErrorFactory, skip: Iterable[str] = 
         if not math.isfinite(value):
             raise error(field.name, value, 'must be finite')
         object.__setattr__(obj, field.name, float(value))
+
+
+def require_positive_numbers(obj: Any, error: ErrorFactory) -> None:
+    """Every field must be a real, finite number > 0 (lengths, masses, scales)."""
+    require_finite_numbers(obj, error)
+    for field in dataclasses.fields(obj):
+        if not getattr(obj, field.name) > 0.0:
+            raise error(field.name, getattr(obj, field.name), 'must be > 0')

@@ -20,11 +20,11 @@ from furuta_ros_support import cdr
 from furuta_ros_support.references_by_stamp import ReferencesByStamp
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
-    PUBLISHER_QOS,
     REALTIME_PRIORITY,
     SAMPLE_QOS,
     ParameterSnapshot,
     ParamSpec,
+    RawPublisher,
     spin,
     subscribe_controller_phase,
     subscribe_raw,
@@ -89,8 +89,7 @@ class FrictionEstimatorNode(Node):
         self._last_output = 0.0
         self._references = ReferencesByStamp()  # the one in force at each state's stamp
         self._last_torque = 0.0
-        self._pub = self.create_publisher(FrictionEstimate, '/furuta/friction_estimate',
-                                          PUBLISHER_QOS)
+        self._pub = RawPublisher(self, FrictionEstimate, '/furuta/friction_estimate')
         self._state_subscription = None
         self._subscribe(self._active.velocity_source)
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
@@ -137,8 +136,8 @@ class FrictionEstimatorNode(Node):
                                       velocity_error=track * (phi_dot - x_ref[1]),
                                       position=phi)
         self._last_output = torque
-        self._pub.publish(cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
-                                               phi_dot))
+        self._pub.publish(ns, cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
+                                                   phi_dot))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from furuta_friction.fields import require_positive_numbers, value_error
+
 from .frames import counts_to_volts, volts_to_counts
 
 
@@ -30,10 +32,7 @@ class DeviceScaling:
 
     def __post_init__(self) -> None:
         """Refuse non-positive scales, naming the field."""
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'{field.name} = {value!r}: must be a finite number > 0')
+        require_positive_numbers(self, value_error)
 
     def encoder_to_phi(self, counts: int) -> float:
         """Arm angle [rad] of encoder counts."""

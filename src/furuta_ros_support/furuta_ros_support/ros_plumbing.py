@@ -164,26 +164,72 @@ def set_string_parameter(client: Any, name: str, value: str,
     client.call_async(request).add_done_callback(done)
 
 
+#: where a loop topic's display twin is: /furuta/X -> /furuta/display/X
+DISPLAY_PREFIX = '/furuta/display'
+#: one message of a loop topic per this much stamp time goes to its display twin (50 Hz)
+DISPLAY_PERIOD_NS = 20_000_000
+#: the display twins: best effort, the newest only; a viewer must not slow the loop's writer
+DISPLAY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def display_topic(topic: str) -> str:
+    """The display twin of a loop topic (``/furuta/measured_state`` -> ``/furuta/display/measured_state``)."""
+    return DISPLAY_PREFIX + topic.removeprefix('/furuta')
+
+
+def display_due(ns: int, next_ns: int) -> int | None:
+    """The next display deadline if the message stamped ``ns`` goes to the display twin, else None.
+
+    Due at or after ``next_ns``, or when the stamps went back past the period of the last one
+    shown (a plant restarted in lockstep); deadlines fall on whole periods of stamp time.
+    """
+    if ns >= next_ns or ns < next_ns - 2 * DISPLAY_PERIOD_NS:
+        return (ns // DISPLAY_PERIOD_NS + 1) * DISPLAY_PERIOD_NS
+    return None
+
+
+class RawPublisher:
+    """Publishes CDR payloads on ``topic``, and on its display twin one per DISPLAY_PERIOD_NS.
+
+    A display (joint_states, ``furuta view``) reads the twins at 50 Hz instead of the loop's 1 kHz
+    topics: a reader of two 1 kHz topics took 8 % of a core in its process just receiving them,
+    on a machine whose two cores the loop already fills. The twin costs the loop one comparison
+    per message and one more publish per 20 ms of stamp time, after the loop's own publish.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str) -> None:
+        self._pub = node.create_publisher(msg_type, topic, PUBLISHER_QOS)
+        self._display = node.create_publisher(msg_type, display_topic(topic), DISPLAY_QOS)
+        self._next_display_ns = 0
+
+    def publish(self, ns: int, payload: bytes) -> None:
+        """Publish ``payload`` stamped ``ns``; also on the display twin when its period is due."""
+        self._pub.publish(payload)
+        if (due := display_due(ns, self._next_display_ns)) is not None:
+            self._display.publish(payload)
+            self._next_display_ns = due
+
+
 class StatePublisher:
     """Publishes FurutaState from vectors, as CDR bytes (:mod:`furuta_ros_support.cdr`)."""
 
     def __init__(self, node: Node, topic: str) -> None:
-        self._pub = node.create_publisher(FurutaState, topic, PUBLISHER_QOS)
+        self._raw = RawPublisher(node, FurutaState, topic)
 
     def publish(self, ns: int, x: Sequence[float]) -> None:
         """Publish state x with stamp ns."""
-        self._pub.publish(cdr.encode_state(ns, x))
+        self._raw.publish(ns, cdr.encode_state(ns, x))
 
 
 class TorquePublisher:
     """Publishes WrenchStamped torques (wrench.torque.z), as CDR bytes."""
 
     def __init__(self, node: Node, topic: str) -> None:
-        self._pub = node.create_publisher(WrenchStamped, topic, PUBLISHER_QOS)
+        self._raw = RawPublisher(node, WrenchStamped, topic)
 
     def publish(self, ns: int, torque: float) -> None:
         """Publish a torque [Nm] with stamp ns."""
-        self._pub.publish(cdr.encode_torque(ns, torque))
+        self._raw.publish(ns, cdr.encode_torque(ns, torque))
 
 
 #: the loop's topics by message type: (rclpy class, decoder of its raw payload)

@@ -17,7 +17,9 @@ ros2/launch_ros:
   ``sigkill_timeout`` (launch ``ExecuteProcess.parse``);
 * ``if`` / ``unless`` on every action (launch ``Action.parse``), true for ``true``/``1``, false
   for ``false``/``0``, anything else refused (launch ``evaluate_condition_expression``);
-* substitutions ``$(var NAME)`` and ``$(find-pkg-share PKG)``.
+* substitutions ``$(var NAME)``, ``$(find-pkg-share PKG)`` and ``$(file-content PATH)`` (launch
+  ``FileContent``, which ros2/demos' dummy_robot_bringup uses for robot_state_publisher's
+  ``robot_description``), nested innermost first.
 
 Anything else is refused by name with the file it is in: a key this reader does not know would
 otherwise be silently dropped, and the graph would run with a setting nobody asked for.
@@ -26,8 +28,8 @@ otherwise be silently dropped, and the graph would run with a setting nobody ask
 from __future__ import annotations
 
 import dataclasses
+import json
 import pathlib
-import re
 import shlex
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -44,7 +46,6 @@ ACTION_KEYS: dict[str, frozenset[str]] = {
                        'sigkill_timeout', *CONDITIONS}),
 }
 OUTPUTS = ('screen', 'log', 'both')
-_SUBSTITUTION = re.compile(r'\$\(([^()]*)\)')
 
 
 class LaunchFileError(ValueError):
@@ -181,21 +182,48 @@ class _Reader:
             return 'true' if text else 'false'
         if not isinstance(text, str | int | float):
             raise LaunchFileError(f'{where}: expected text, got {text!r}')
-
-        def one(match: re.Match) -> str:
-            words = match.group(1).split()
-            if len(words) == 2 and words[0] == 'var':
-                if words[1] not in context:
-                    raise LaunchFileError(f'{where}: $(var {words[1]}): no such argument')
-                return context[words[1]]
-            if len(words) == 2 and words[0] == 'find-pkg-share':
-                return str(self.find_share(words[1]))
-            raise LaunchFileError(f'{where}: unknown substitution $({match.group(1)}) '
-                                  '(known: var, find-pkg-share)')
-        out = _SUBSTITUTION.sub(one, str(text))
-        if '$(' in out:
-            raise LaunchFileError(f'{where}: nested or unclosed substitution in {text!r}')
+        out, _ = self._expand(str(text), 0, context, where, inside=False)
         return out
+
+    def _expand(self, text: str, i: int, context: Mapping[str, str], where: str, *,
+                inside: bool) -> tuple[str, int]:
+        """``text`` from ``i`` with each ``$(...)`` replaced, innermost first.
+
+        As launch's frontend nests them (``$(file-content '$(find-pkg-share P)/f')``); a value
+        substituted is never read again for substitutions.
+        """
+        out: list[str] = []
+        while i < len(text):
+            if text.startswith('$(', i):
+                inner, i = self._expand(text, i + 2, context, where, inside=True)
+                out.append(self._evaluate(inner, context, where))
+            elif inside and text[i] == ')':
+                return ''.join(out), i + 1
+            else:
+                out.append(text[i])
+                i += 1
+        if inside:
+            raise LaunchFileError(f'{where}: unclosed substitution in {text!r}')
+        return ''.join(out), i
+
+    def _evaluate(self, inner: str, context: Mapping[str, str], where: str) -> str:
+        try:
+            words = shlex.split(inner)  # quoted words, as launch's: $(file-content 'PATH')
+        except ValueError as exc:
+            raise LaunchFileError(f'{where}: $({inner}): {exc}') from None
+        if len(words) == 2 and words[0] == 'var':
+            if words[1] not in context:
+                raise LaunchFileError(f'{where}: $(var {words[1]}): no such argument')
+            return context[words[1]]
+        if len(words) == 2 and words[0] == 'find-pkg-share':
+            return str(self.find_share(words[1]))
+        if len(words) == 2 and words[0] == 'file-content':  # launch's FileContent (Iron and later)
+            try:
+                return pathlib.Path(words[1]).read_text()
+            except OSError as exc:
+                raise LaunchFileError(f'{where}: $(file-content {words[1]}): {exc.strerror}') from None
+        raise LaunchFileError(f'{where}: unknown substitution $({inner}) '
+                              '(known: var, find-pkg-share, file-content)')
 
     def _boolean(self, value: Any, context: Mapping[str, str], where: str) -> bool:
         text = self.substitute(value, context, where).strip().lower()
@@ -281,6 +309,8 @@ class _Reader:
             items = [self.substitute(v, context, f'{where} param') for v in value]
             return '[' + ', '.join(items) + ']'
         text = self.substitute(value, context, f'{where} param')
+        if '\n' in text:  # a file's content (a URDF): one YAML double-quoted string, as JSON writes it
+            return json.dumps(text)
         return text if text else "''"  # `-p name:=` would be null, not the empty string
 
     def _seconds(self, body: dict, key: str, default: float, context: Mapping[str, str],
