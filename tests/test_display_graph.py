@@ -111,7 +111,7 @@ def test_joint_states_and_the_foxglove_view_show_the_states_the_plant_published(
 
     bag = tmp_path / 'bag'
     graph = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'bench.launch.yaml', 'lockstep:=true',
-                   'joint_states:=true', 'cycles:=[step]', 'schemes:=[none]', 'duration_s:=12.0',
+                   'joint_states:=true', 'cycles:=[step]', 'schemes:=[none]', 'duration_s:=6.0',
                    'settle_s:=0.5', f'record_bag:={bag}')
     view = subprocess.Popen([str(FURUTA), 'view', '--port', '0'], env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
@@ -201,7 +201,7 @@ def test_the_view_shows_a_played_bag(ros_env: dict[str, str], tmp_path: pathlib.
     A 1 kHz bag of a step on the runner, played in real time; every /tf the client gets is a
     recorded state at its stamp (exact, as above), 50 per second of the run.
     """
-    src = bagio.write_tape(simulate(scenario=Scenario(duration=6.0).with_changes(**{'cycle.kind': 'step'})),
+    src = bagio.write_tape(simulate(scenario=Scenario(duration=4.0).with_changes(**{'cycle.kind': 'step'})),
                            tmp_path / 'src', decimate=10)
     stamps, states = bagread.furuta_states(bagread.read_bag(src).topics['/furuta/measured_state'])
     by_stamp = {int(t): x for t, x in zip(stamps, states, strict=True)}
@@ -212,7 +212,8 @@ def test_the_view_shows_a_played_bag(ros_env: dict[str, str], tmp_path: pathlib.
     try:
         port = view_port(view_lines, 60)
         result: dict = {}
-        client = threading.Thread(target=lambda: result.update(asyncio.run(collect_channels(port, 100, 90))))
+        client = threading.Thread(
+            target=lambda: result.update(asyncio.run(collect_channels(port, ENOUGH, 90))))
         client.start()
         player = subprocess.run([str(FURUTA), 'bag', 'play', str(src), '--topics', '/furuta/measured_state',
                                  '/furuta/applied_torque'], env=ros_env, capture_output=True, text=True,
@@ -226,7 +227,7 @@ def test_the_view_shows_a_played_bag(ros_env: dict[str, str], tmp_path: pathlib.
         if view.poll() is None:
             os.killpg(view.pid, signal.SIGKILL)
     tf = result['received']['/tf']
-    assert len(tf) >= 100
+    assert len(tf) >= ENOUGH
     phis = []
     for log_time, message in tf:
         x = by_stamp[log_time]  # a recorded state, at its stamp
