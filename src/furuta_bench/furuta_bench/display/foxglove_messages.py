@@ -62,21 +62,25 @@ def _timestamp(ns: int) -> Timestamp:
     return Timestamp(sec=sec, nsec=nsec)
 
 
+def _vector3(v: tuple[float, float, float]) -> Vector3:
+    return Vector3(x=v[0], y=v[1], z=v[2])
+
+
+def _quaternion(q: tuple[float, float, float, float]) -> Quaternion:
+    return Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+
+
 def frame_transforms(geometry: PendulumGeometry, ns: int, phi: float, theta: float) -> FrameTransforms:
     """foxglove.FrameTransforms of the two joints at (φ, θ), stamped ``ns``."""
     return FrameTransforms(transforms=[
         FrameTransform(timestamp=_timestamp(ns), parent_frame_id=t.parent, child_frame_id=t.child,
-                       translation=Vector3(x=t.translation_m[0], y=t.translation_m[1], z=t.translation_m[2]),
-                       rotation=Quaternion(x=t.rotation_xyzw[0], y=t.rotation_xyzw[1],
-                                           z=t.rotation_xyzw[2], w=t.rotation_xyzw[3]))
+                       translation=_vector3(t.translation_m), rotation=_quaternion(t.rotation_xyzw))
         for t in link_transforms(geometry, phi, theta)])
 
 
 def _primitive(body: Body) -> CylinderPrimitive | SpherePrimitive:
-    pose = Pose(position=Vector3(x=body.center_m[0], y=body.center_m[1], z=body.center_m[2]),
-                orientation=Quaternion(x=body.rotation_xyzw[0], y=body.rotation_xyzw[1],
-                                       z=body.rotation_xyzw[2], w=body.rotation_xyzw[3]))
-    size = Vector3(x=body.size_m[0], y=body.size_m[1], z=body.size_m[2])
+    pose = Pose(position=_vector3(body.center_m), orientation=_quaternion(body.rotation_xyzw))
+    size = _vector3(body.size_m)
     color = Color(r=body.rgba[0], g=body.rgba[1], b=body.rgba[2], a=body.rgba[3])
     if body.shape == 'cylinder':
         return CylinderPrimitive(pose=pose, size=size, bottom_scale=1.0, top_scale=1.0, color=color)
@@ -87,10 +91,7 @@ def scene_update(geometry: PendulumGeometry, ns: int) -> SceneUpdate:
     """foxglove.SceneUpdate with one entity per drawn body, locked to its link's frame."""
     entities = []
     for body in display_bodies(geometry):
-        primitive = _primitive(body)
-        kind = 'cylinders' if isinstance(primitive, CylinderPrimitive) else 'spheres'
+        kind = 'cylinders' if body.shape == 'cylinder' else 'spheres'
         entities.append(SceneEntity(timestamp=_timestamp(ns), frame_id=body.frame, id=body.name,
-                                    frame_locked=True, **{kind: [primitive]}))
+                                    frame_locked=True, **{kind: [_primitive(body)]}))
     return SceneUpdate(entities=entities)
-
-

@@ -114,12 +114,6 @@ def link_transforms(geometry: PendulumGeometry, phi_rad: float, theta_rad: float
                           (math.sin(half_theta), 0.0, 0.0, math.cos(half_theta))))
 
 
-def _inertial(mass: float, origin: str, ixx: float, iyy: float, izz: float) -> str:
-    return (f'    <inertial>\n      <origin xyz="{origin}" rpy="0 0 0"/>\n      <mass value="{mass:.6g}"/>\n'
-            f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/>\n'
-            '    </inertial>\n')
-
-
 @dataclasses.dataclass(frozen=True)
 class Body:
     """One drawn solid: a ``cylinder`` (axis along its local z) or a ``sphere``, in ``frame``.
@@ -214,5 +208,3 @@ def urdf_xml(geometry: PendulumGeometry, robot_name: str = 'furuta_pendulum') ->
             '<!-- Furuta pendulum for display (furuta_bench.display.pendulum_geometry, Table C.2);\n'
             '     written by tools/write_urdf.py, do not edit by hand -->\n'
             f'<robot name={quoteattr(robot_name)}>\n{links}{joints}</robot>\n')
-
-
