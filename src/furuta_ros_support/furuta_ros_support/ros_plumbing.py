@@ -188,26 +188,37 @@ def display_due(ns: int, next_ns: int) -> int | None:
     return None
 
 
-class RawPublisher:
-    """Publishes CDR payloads on ``topic``, and on its display twin one per DISPLAY_PERIOD_NS.
+class DisplayTwin:
+    """The display twin of one topic: offered every message, publishes one per DISPLAY_PERIOD_NS.
 
     A display (joint_states, ``furuta view``) reads the twins at 50 Hz instead of the loop's 1 kHz
     topics: a reader of two 1 kHz topics took 8 % of a core in its process just receiving them,
-    on a machine whose two cores the loop already fills. The twin costs the loop one comparison
-    per message and one more publish per 20 ms of stamp time, after the loop's own publish.
+    on a machine whose two cores the loop already fills. The twin costs its writer one
+    comparison per message and one more publish per 20 ms of stamp time.
     """
 
     def __init__(self, node: Node, msg_type: type, topic: str) -> None:
+        self._pub = node.create_publisher(msg_type, display_topic(topic), DISPLAY_QOS)
+        self._next_ns = 0
+
+    def offer(self, ns: int, payload: bytes) -> None:
+        """Publish ``payload`` (stamped ``ns``) on the twin if its period is due."""
+        if (due := display_due(ns, self._next_ns)) is not None:
+            self._pub.publish(payload)
+            self._next_ns = due
+
+
+class RawPublisher:
+    """Publishes CDR payloads on ``topic``, and to its :class:`DisplayTwin` after each."""
+
+    def __init__(self, node: Node, msg_type: type, topic: str) -> None:
         self._pub = node.create_publisher(msg_type, topic, PUBLISHER_QOS)
-        self._display = node.create_publisher(msg_type, display_topic(topic), DISPLAY_QOS)
-        self._next_display_ns = 0
+        self._twin = DisplayTwin(node, msg_type, topic)
 
     def publish(self, ns: int, payload: bytes) -> None:
-        """Publish ``payload`` stamped ``ns``; also on the display twin when its period is due."""
+        """Publish ``payload`` stamped ``ns``; the loop's publish first, then the twin's."""
         self._pub.publish(payload)
-        if (due := display_due(ns, self._next_display_ns)) is not None:
-            self._display.publish(payload)
-            self._next_display_ns = due
+        self._twin.offer(ns, payload)
 
 
 class StatePublisher:
@@ -240,6 +251,16 @@ DECODERS: dict[str, tuple[type, Callable[[bytes], tuple]]] = {
 }
 
 
+def decode_or_warn(decode: Callable[[bytes], tuple], payload: bytes, topic: str,
+                   logger: Any) -> tuple | None:
+    """``decode(payload)``, or None after a warning naming the topic and the fault (throttled)."""
+    try:
+        return decode(payload)
+    except cdr.WireError as exc:
+        logger.warning(f'{topic}: {exc}; message dropped', throttle_duration_sec=5.0)
+        return None
+
+
 def subscribe_raw(node: Node, kind: str, topic: str, callback: Callable[..., None],
                   qos: QoSProfile) -> Any:
     """Subscribe ``topic`` raw and call ``callback(*decoded fields)`` per message.
@@ -251,12 +272,9 @@ def subscribe_raw(node: Node, kind: str, topic: str, callback: Callable[..., Non
     logger = node.get_logger()
 
     def on_payload(payload: bytes) -> None:
-        try:
-            fields = decode(payload)
-        except cdr.WireError as exc:
-            logger.warning(f'{topic}: {exc}; message dropped', throttle_duration_sec=5.0)
-            return
-        callback(*fields)
+        fields = decode_or_warn(decode, payload, topic, logger)
+        if fields is not None:
+            callback(*fields)
 
     return node.create_subscription(msg_type, topic, on_payload, qos, raw=True)
 

@@ -26,15 +26,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from furuta_bench.bags.arguments import add_play_arguments, parse_node_arguments
 from furuta_bench.bags.bagread import BagError, read_bag
 from furuta_bench.bags.recorder_node import message_class
-from furuta_ros_support.ros_plumbing import (
-    DISPLAY_QOS,
-    MARKER_QOS,
-    TRANSIENT_LOCAL_TOPICS,
-    display_due,
-    display_topic,
-)
+from furuta_ros_support.ros_plumbing import MARKER_QOS, TRANSIENT_LOCAL_TOPICS, DisplayTwin
 
-#: what the graph's loop publishers also send to a display twin (ros_plumbing.RawPublisher)
+#: what the graph's loop publishers also send to a display twin (ros_plumbing.DisplayTwin)
 DISPLAYED_TYPES = ('furuta_interfaces/msg/FurutaState', 'furuta_interfaces/msg/FrictionEstimate',
                    'geometry_msgs/msg/WrenchStamped')
 
@@ -86,9 +80,8 @@ def play(args: argparse.Namespace) -> int:
     try:
         pubs = {t: node.create_publisher(message_class(bag.topics[t].msgtype), t, MARKER_QOS
                                          if t in TRANSIENT_LOCAL_TOPICS else PLAY_QOS) for t in topics}
-        twins = {t: node.create_publisher(message_class(bag.topics[t].msgtype), display_topic(t), DISPLAY_QOS)
+        twins = {t: DisplayTwin(node, message_class(bag.topics[t].msgtype), t)
                  for t in topics if t.startswith('/furuta/') and bag.topics[t].msgtype in DISPLAYED_TYPES}
-        next_display = dict.fromkeys(twins, 0)
         clock_pub = node.create_publisher(ClockMsg, '/clock', 10) if args.clock else None
         deadline = time.monotonic() + args.wait
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
@@ -112,9 +105,8 @@ def play(args: argparse.Namespace) -> int:
                     clock.clock.sec, clock.clock.nanosec = divmod(t, 1_000_000_000)
                     clock_pub.publish(clock)
                 pubs[topic].publish(data)
-                if topic in twins and (due := display_due(t, next_display[topic])) is not None:
-                    twins[topic].publish(data)
-                    next_display[topic] = due
+                if topic in twins:
+                    twins[topic].offer(t, data)
         # a reliable writer destroyed with data in flight drops it (a replayed run once came
         # back one estimate short): wait until every reader has acknowledged the last message
         unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))]

@@ -42,7 +42,6 @@ class JointStateNode(Node):
         self._state = NewestSample(self._reader_node, 'state', display_topic(values['state_topic']))
         self._torque = NewestSample(self._reader_node, 'torque', display_topic('/furuta/applied_torque'))
         self._pub = self.create_publisher(JointState, '/joint_states', 10)
-        self.published = 0
         self.create_timer(1.0 / values['rate_hz'], self._tick,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -57,7 +56,6 @@ class JointStateNode(Node):
                          effort=[torque, 0.0])
         set_stamp(msg.header, ns)
         self._pub.publish(msg)
-        self.published += 1
 
     def destroy_node(self) -> None:
         """Destroy the readers' node with this one."""
