@@ -23,6 +23,7 @@ same control rate, no sensor noise); it exits 1 if a window that must agree diff
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import pathlib
 import re
 import subprocess
@@ -47,7 +48,7 @@ OPEN_LOOP, OBSERVER = 'lugre_freidovich', 'lugre_observer_freidovich'
 NOISE_STD = (1e-4, 5e-3, 1e-4, 5e-3)
 GRAPH_SCHEMES = ('none', 'lugre_freidovich')
 #: zero reference before each graph window [s]
-GRAPH_SETTLE_S = 1.5
+GRAPH_SETTLE_S = 1.0
 
 
 def limit_cycle(feedback: str) -> tuple[float, float]:
@@ -152,8 +153,8 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', default=f'out/demo-{time.strftime("%Y%m%d-%H%M%S")}')
     parser.add_argument('--repeats', type=int, default=3)
-    parser.add_argument('--graph-window', type=float, default=4.0, metavar='S',
-                        help='length of each window on the node graph [s] (default 4)')
+    parser.add_argument('--graph-window', type=float, default=2.0, metavar='S',
+                        help='length of each window on the node graph [s] (default 2)')
     parser.add_argument('--no-graph', action='store_true', help='the runner part only')
     args = parser.parse_args()
     if not args.graph_window > 0:
@@ -169,9 +170,9 @@ def main() -> int:
         print('\n'.join(findings(gs)))
         score.plot_groups(gs, out / f'q11_{fb}.png')
     print('\nLimit cycle without compensation (last 10 s of 40 s, no noise):')
-    for fb in FEEDBACK:
-        p2p, freq = limit_cycle(fb)
-        print(f'  {fb} feedback: φ peak-to-peak {p2p:.3f} rad at {freq:.2f} Hz')
+    with concurrent.futures.ProcessPoolExecutor(max_workers=len(FEEDBACK)) as pool:
+        for fb, (p2p, freq) in zip(FEEDBACK, pool.map(limit_cycle, FEEDBACK), strict=True):
+            print(f'  {fb} feedback: φ peak-to-peak {p2p:.3f} rad at {freq:.2f} Hz')
     agree = args.no_graph or graph_section(out, args.graph_window)
     print(f'\nbags in {out}/<feedback>/<cycle>/<scheme>/r<k>/bag' + ('' if args.no_graph else
           f' and {out}/graph/bag') + f'; plots q11_state.png, q11_observer.png; wall time '

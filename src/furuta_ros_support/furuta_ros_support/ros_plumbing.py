@@ -346,20 +346,29 @@ class _StopSignal:
     def __call__(self, signum: int, frame: object) -> None:
         self.received = signum
 
+    def interrupt(self, signum: int, frame: object) -> None:
+        """Record the signal and interrupt at once (while the nodes are still being built)."""
+        self.received = signum
+        raise KeyboardInterrupt
+
 
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None, *,
-         drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0) -> None:
+         drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0,
+         drain_sentinel: Callable[[list[Node]], Callable[[], bool]] | None = None) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
-    spin_nodes([node_factory], args, drain=drain, drain_s=drain_s)
+    spin_nodes([node_factory], args, drain=drain, drain_s=drain_s, drain_sentinel=drain_sentinel)
 
 
-def _drain(executor: Any, progress: Callable[[], int], limit_s: float) -> None:
-    """Take what is already queued: spin until three non-blocking spins in a row take nothing.
+def _drain(executor: Any, progress: Callable[[], int], limit_s: float,
+           sentinel_back: Callable[[], bool] | None = None) -> None:
+    """Take what was queued at the stop: until the sentinel is back, or the queues are empty.
 
-    A spin that takes nothing without waiting means no reader holds a message: the backlog from
-    before the stop is written. Waiting for the stream to go quiet instead held the drain for
-    all of ``limit_s`` against a graph that keeps publishing (a lockstep loop after the
-    bench's plan). Three, since a spin may run a timer instead of taking a message.
+    ``sentinel_back`` says whether a message the node sent itself at the stop has come back.
+    The EventsExecutor takes messages in the order they arrived, over all subscriptions, so by
+    then the whole backlog from before the stop is written; against a graph that goes on
+    publishing at 1 kHz that is the only end a drain reaches in time (it ran its full
+    ``limit_s`` when it waited for the queues to empty). Without a sentinel: until three
+    non-blocking spins in a row take nothing (three, since a spin may run a timer instead).
     """
     import time
     deadline, last, idle = time.monotonic() + limit_s, progress(), 0
@@ -367,10 +376,13 @@ def _drain(executor: Any, progress: Callable[[], int], limit_s: float) -> None:
         executor.spin_once(timeout_sec=0.0)
         taken = progress()
         idle, last = (idle + 1 if taken == last else 0), taken
+        if sentinel_back is not None and sentinel_back():
+            break
 
 
 def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *,
-               drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0) -> None:
+               drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0,
+               drain_sentinel: Callable[[list[Node]], Callable[[], bool]] | None = None) -> None:
     """:func:`spin` for several nodes in one process, on one executor (a composed graph).
 
     The process takes the highest ``realtime_priority`` any of its nodes asks for. SIGINT and
@@ -378,15 +390,16 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
     context down at once, and a callback still running then failed on its next publish (logged
     as FATAL "Exception in 'timers' callback ... publisher's context is invalid"). With
     ``drain`` (a count of what the nodes have taken, e.g. the recorder's messages) the spin goes
-    on after the signal until the readers' queues are empty, for at most ``drain_s``: what DDS
-    had already delivered to them is taken, not dropped (:func:`_drain`).
+    on after the signal, for at most ``drain_s``, until what DDS had delivered before it is taken,
+    not dropped (:func:`_drain`; ``drain_sentinel`` sends the nodes' sentinel at the stop and
+    returns whether it is back, which tells when that is).
     """
     stop = _StopSignal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # while the nodes are built (hw_bridge may wait for its port) either signal interrupts at
     # once; from the first callback on, only between callbacks
     for number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(number, signal.default_int_handler)
+        signal.signal(number, stop.interrupt)
     nodes: list[Node] = []
     try:
         for factory in node_factories:
@@ -405,10 +418,13 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
         while rclpy.ok() and stop.received is None:
             executor.spin_once(timeout_sec=0.1)
         if drain is not None and rclpy.ok():
-            _drain(executor, lambda: drain(nodes), drain_s)
+            _drain(executor, lambda: drain(nodes), drain_s,
+                   None if drain_sentinel is None else drain_sentinel(nodes))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if stop.received is not None and nodes:  # the one line a stop leaves in the log
+            nodes[0].get_logger().info(f'stopped by {signal.Signals(stop.received).name}')
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

@@ -25,7 +25,7 @@ import pathlib
 import numpy as np
 from scipy import stats
 
-from furuta_bench.bags.bagread import BagError, friction_estimates, furuta_states, read_bag
+from furuta_bench.bags.bagread import DAMAGED, BagError, friction_estimates, furuta_states, read_bag
 from furuta_controller.metrics import error_matrix, repeat_statistics
 from furuta_ros_support import cdr
 
@@ -156,6 +156,10 @@ def score_bag(path: str | pathlib.Path, *, state_topic: str = STATE_TOPIC,
             problems.append(f'{where}: {CYCLE_TOPIC}: {exc}; skipped')
     if markers:
         windows = pair_windows(markers, problems, where)
+    elif (listed := bag.metadata_topic_counts.get(CYCLE_TOPIC, 0)) > 0:
+        problems.append(f'{where}: metadata.yaml lists {listed} {CYCLE_TOPIC} markers and none could be '
+                        'read: nothing scored')
+        return []
     else:
         scheme = 'unknown'
         if ESTIMATE_TOPIC in bag.topics and bag.topics[ESTIMATE_TOPIC].count:
@@ -172,7 +176,13 @@ def score_bag(path: str | pathlib.Path, *, state_topic: str = STATE_TOPIC,
         i0, i1 = np.searchsorted(t, [w['start_ns'], w['end_ns']], side='left')
         ref, covered = reference_at(t_ref, x_ref, t[i0:i1])
         label = f'{where}: window {_label((w["cycle"], w["scheme"], w["repeat"]))}'
-        if (lost := missing_states(t[i0:i1], period)) > 0:
+        lost = missing_states(t[i0:i1], period)
+        if any(lo <= w['end_ns'] and hi >= w['start_ns'] for lo, hi in bag.damaged_ns) or (
+                bag.damaged_ns and lost > 0):
+            problems.append(f'{DAMAGED}: {label} ({w["start_ns"] * 1e-9:.3f}-{w["end_ns"] * 1e-9:.3f} s) '
+                            'holds data skipped as damaged; not scored')
+            continue
+        if lost > 0:
             problems.append(f'{label}: {lost} states missing inside it (the recording has gaps, the '
                             f'longest {np.diff(t[i0:i1]).max() * 1e-6:.0f} ms); scored on those recorded')
         if not covered.all():

@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import yaml
 from ament_index_python.packages import get_package_share_directory
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from furuta_bench.bags.mcap_storage import CrcBagWriter
 from furuta_ros_support import cdr
 
 if TYPE_CHECKING:  # the runner pulls in python-control and scipy.signal: not for a recorder
@@ -74,23 +75,24 @@ def write_streams(path: pathlib.Path, stamps: np.ndarray, streams: dict[str, np.
     contract (FurutaState for topics outside it, such as the simulators' true state).
     """
     store = typestore()
-    with Writer(path, version=9, storage_plugin=STORAGES[storage]) as writer:
+    with CrcBagWriter(path, version=9, storage_plugin=STORAGES[storage]) as writer:
         for key, value in (custom_data or {}).items():
             writer.set_custom_data(key, value)
         topics = list(dict.fromkeys([*streams, *(topic for _, topic, _ in events)]))
         connections = {topic: writer.add_connection(
             topic, CONTRACT.get(topic, 'furuta_interfaces/msg/FurutaState'), typestore=store)
             for topic in topics}
-        pending = sorted(events, key=lambda e: e[0])
-        raw = {topic: (rec.tobytes(), rec.dtype.itemsize) for topic, rec in streams.items()}
-        for k, stamp in enumerate(stamps.tolist()):
-            while pending and pending[0][0] <= stamp:
-                ev_ns, topic, payload = pending.pop(0)
-                writer.write(connections[topic], ev_ns, payload)
-            for topic, (blob, n) in raw.items():
-                writer.write(connections[topic], stamp, blob[k * n:(k + 1) * n])
-        for ev_ns, topic, payload in pending:  # e.g. the END of a window that closes with the run
+        columns = [(connections[topic], rec.view(np.uint8).reshape(len(rec), rec.dtype.itemsize))
+                   for topic, rec in streams.items()]
+        stamps = np.asarray(stamps, np.int64)
+        done = 0
+        for ev_ns, topic, payload in sorted(events, key=lambda e: e[0]):
+            # an event goes before the first sample at or after its stamp
+            upto = max(done, int(np.searchsorted(stamps, ev_ns, side='left')))
+            writer.write_rows(stamps[done:upto], [(c, p[done:upto]) for c, p in columns])
             writer.write(connections[topic], ev_ns, payload)
+            done = upto
+        writer.write_rows(stamps[done:], [(c, p[done:]) for c, p in columns])
 
 
 def write_tape(tape: Tape, path: str | pathlib.Path, *, decimate: int = 1, storage: str = 'mcap',

@@ -18,6 +18,7 @@ import dataclasses
 import pathlib
 import sqlite3
 import struct
+import zlib
 
 import numpy as np
 import yaml
@@ -26,7 +27,11 @@ from furuta_friction._jit import njit
 from furuta_ros_support import cdr
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
-OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_FOOTER = 0x03, 0x04, 0x05, 0x06, 0x02
+OP_HEADER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_FOOTER = 0x01, 0x03, 0x04, 0x05, 0x06, 0x02
+#: in the Header record of files written by furuta_bench.bags.mcap_storage
+WRITER_MARK = b'furuta_bench mcap_storage'
+#: how a problem that means damaged (not merely unfinished) data begins
+DAMAGED = 'damaged'
 
 
 class BagError(ValueError):
@@ -135,6 +140,10 @@ class Bag:
     problems: list[str]
     custom_data: dict[str, str]
     metadata_count: int | None
+    #: log-time ranges [ns] of data found damaged and skipped (a CRC that failed, a SQLite error)
+    damaged_ns: list[tuple[int, int]] = dataclasses.field(default_factory=list)
+    #: messages per topic as metadata.yaml lists them ({} without metadata)
+    metadata_topic_counts: dict[str, int] = dataclasses.field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
@@ -147,7 +156,7 @@ class Bag:
 
 
 def _read_mcap(path: pathlib.Path, topics: dict[str, TopicData], problems: list[str],
-               wanted: set[str] | None) -> None:
+               wanted: set[str] | None, damaged_ns: list[tuple[int, int]]) -> None:
     data = np.fromfile(path, dtype=np.uint8)
     if len(data) < len(MCAP_MAGIC) and MCAP_MAGIC.startswith(data.tobytes()):
         problems.append(f'{path.name}: empty (nothing reached the file before the recorder stopped)')
@@ -158,24 +167,37 @@ def _read_mcap(path: pathlib.Path, topics: dict[str, TopicData], problems: list[
     channels: dict[int, tuple[str, str]] = {}
     schemas: dict[int, str] = {}
     footer = False
+    damaged: list[tuple[str, str, int]] = []  # where, why, how many spans were read before it
+    spans: list[tuple[int, int]] = []  # log-time span of each verified run of messages, file order
+    # A file from the project's writer, or any file with chunk CRCs, has every message in a CRC'd
+    # chunk: there a zero CRC or a message outside a chunk is damage, not an older writer.
+    verified_writer = (len(ops) > 0 and ops[0] == OP_HEADER
+                       and WRITER_MARK in data[offs[0]:offs[0] + lens[0]].tobytes()) or any(
+        n >= 28 and struct.unpack_from('<I', data, o + 24)[0] != 0
+        for o, n in zip(offs[ops == OP_CHUNK].tolist(), lens[ops == OP_CHUNK].tolist(), strict=True))
 
     def take(buf: np.ndarray, r_ops: np.ndarray, r_offs: np.ndarray, r_lens: np.ndarray) -> None:
         meta = np.flatnonzero((r_ops == OP_SCHEMA) | (r_ops == OP_CHANNEL))
         view = memoryview(buf)
         for i in meta.tolist():
-            o = int(r_offs[i])
-            if r_ops[i] == OP_SCHEMA:
-                (sid,) = struct.unpack_from('<H', view, o)
-                schemas[sid] = _string(view, o + 2)[0]
-            else:
-                cid, sid = struct.unpack_from('<HH', view, o)
-                topic, _ = _string(view, o + 4)
-                channels[cid] = (topic, schemas.get(sid, ''))
-        msg = r_ops == OP_MESSAGE
+            o, end = int(r_offs[i]), int(r_offs[i] + r_lens[i])
+            try:
+                if r_ops[i] == OP_SCHEMA:
+                    (sid,) = struct.unpack_from('<H', view[:end], o)
+                    schemas[sid] = _string(view[:end], o + 2)[0]
+                else:
+                    cid, sid = struct.unpack_from('<HH', view[:end], o)
+                    channels[cid] = (_string(view[:end], o + 4)[0], schemas.get(sid, ''))
+            except (struct.error, UnicodeDecodeError):
+                damaged.append((f'{path.name}: the record at byte {o - 9}', 'does not parse', len(spans)))
+        msg = (r_ops == OP_MESSAGE) & (r_lens >= 22)
+        if ((r_ops == OP_MESSAGE) & (r_lens < 22)).any():
+            damaged.append((f'{path.name}: a message record', 'is shorter than its header', len(spans)))
         if not msg.any():
             return
         m_offs, m_lens = r_offs[msg], r_lens[msg]
         cid, log_time = _message_heads(buf, m_offs)
+        spans.append((int(log_time.min()), int(log_time.max())))
         for c in np.unique(cid).tolist():
             if c not in channels:
                 problems.append(f'{path.name}: messages on unknown channel {c} skipped')
@@ -189,35 +211,100 @@ def _read_mcap(path: pathlib.Path, topics: dict[str, TopicData], problems: list[
             td.payloads.append((buf, m_offs[sel] + 22, m_lens[sel] - 22))
 
     def chunk(o: int, available: int) -> None:
-        (comp_len,) = struct.unpack_from('<I', data, o + 28)
-        compression = bytes(data[o + 32:o + 32 + comp_len]).decode()
+        where = f'{path.name}: the chunk at byte {o - 9}'
+        if o + 32 > available:
+            damaged.append((where, 'is shorter than its header', len(spans)))
+            return
+        (crc, comp_len) = struct.unpack_from('<II', data, o + 24)
+        if o + 32 + comp_len + 8 > available:
+            damaged.append((where, 'its header runs past the record', len(spans)))
+            return
+        try:
+            compression = bytes(data[o + 32:o + 32 + comp_len]).decode()
+        except UnicodeDecodeError:
+            compression = '?'
         body = o + 32 + comp_len + 8
         (size,) = struct.unpack_from('<Q', data, o + 32 + comp_len)
+        whole = body + size <= available
         if compression == '':
             buf, b0 = data, body
             size = min(size, available - body)
-        elif body + size <= available:
-            buf, b0 = _decompress(compression, bytes(data[body:body + size]), path), 0
+        elif whole:
+            try:
+                buf, b0 = _decompress(compression, bytes(data[body:body + size]), path), 0
+            except BagError:
+                raise
+            except Exception as exc:  # noqa: BLE001 (any decoder error means a damaged chunk)
+                damaged.append((where, f'does not decompress ({exc})', len(spans)))
+                return
             size = len(buf)
         else:
             return  # a compressed chunk cut off cannot be decompressed
+        if crc and whole:
+            got = zlib.crc32(memoryview(buf)[b0:b0 + size])
+            if got != crc:
+                damaged.append((where, f'fails its CRC (recorded {crc:#010x}, computed {got:#010x})',
+                                len(spans)))
+                return
+        elif not crc and whole and verified_writer:
+            damaged.append((where, 'has no CRC, which this writer always records', len(spans)))
+            return
         r_ops, r_offs, r_lens, r_stop = _scan_records(buf, b0, b0 + size)
         if r_stop != b0 + size:
             problems.append(f'{path.name}: a chunk ends mid-record')
         take(buf, r_ops, r_offs, r_lens)
 
+    summary = _verified_summary(data)
+    if summary == 'damaged':
+        problems.append(f'{DAMAGED}: {path.name}: the summary fails its CRC (not used: every message '
+                        'is read from the chunks)')
+    elif summary is not None:  # channels from the summary: a damaged first chunk orphans nothing
+        s_ops, s_offs, s_lens, _ = _scan_records(data, *summary)
+        keep = (s_ops == OP_SCHEMA) | (s_ops == OP_CHANNEL)
+        take(data, s_ops[keep], s_offs[keep], s_lens[keep])
     for op, o, n in zip(ops.tolist(), offs.tolist(), lens.tolist(), strict=True):
         if op == OP_CHUNK:
             chunk(o, o + n)
+        elif op == OP_MESSAGE and verified_writer:  # this writer puts every message in a chunk
+            damaged.append((f'{path.name}: the record at byte {o - 9}',
+                            'is a message outside any chunk, which this writer never writes', len(spans)))
         elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
             take(data, np.array([op], np.uint8), np.array([o]), np.array([n]))
         elif op == OP_FOOTER:
             footer = True
     if stop < len(data) and data[stop] == OP_CHUNK and len(data) - stop > 9 + 40:
         chunk(stop + 9, len(data))  # the chunk being written when the file was cut off
+    if stop < len(data) - 8 and data[-8:].tobytes() == MCAP_MAGIC:
+        # a file that was closed (it ends in the magic) but whose records stop making sense
+        damaged.append((f'{path.name}: the record at byte {stop}',
+                        f'does not frame (the records after it, to byte {len(data)}, are unreadable)',
+                        len(spans)))
     if not footer:
         problems.append(f'{path.name}: no MCAP footer (file not closed; read up to byte {stop} '
                         f'of {len(data)})')
+    for where, why, before in damaged:
+        # what the skipped bytes held in time lies between the verified messages around them (the
+        # writers write in log-time order); the chunk's own time fields have no CRC to trust
+        lo = max((s[1] for s in spans[:before]), default=0)
+        hi = min((s[0] for s in spans[before:]), default=2 ** 63 - 1)
+        problems.append(f'{DAMAGED}: {where} {why}; its messages skipped')
+        damaged_ns.append((lo, hi))
+
+
+def _verified_summary(data: np.ndarray) -> tuple[int, int] | str | None:
+    """(start, end) of the summary's records when the footer's summary CRC checks out.
+
+    ``'damaged'`` when it fails, None when the file has no footer or no summary CRC.
+    """
+    footer = len(data) - 8 - 29  # Footer record: opcode, length, 20 bytes of fields; then the magic
+    if footer < 8 or data[footer] != OP_FOOTER or data[-8:].tobytes() != MCAP_MAGIC:
+        return None
+    summary_start, _, crc = struct.unpack_from('<QQI', data, footer + 9)
+    if crc == 0 or not 8 <= summary_start <= footer:
+        return None
+    if zlib.crc32(memoryview(data)[summary_start:footer + 9 + 16]) != crc:
+        return 'damaged'
+    return summary_start, footer
 
 
 def _decompress(compression: str, blob: bytes, path: pathlib.Path) -> np.ndarray:
@@ -234,12 +321,24 @@ def _decompress(compression: str, blob: bytes, path: pathlib.Path) -> np.ndarray
 
 
 def _read_sqlite3(path: pathlib.Path, topics: dict[str, TopicData], problems: list[str],
-                  wanted: set[str] | None) -> None:
+                  wanted: set[str] | None, damaged_ns: list[tuple[int, int]]) -> None:
+    """SQLite3 keeps no checksums: a damaged page is found only where SQLite trips over it."""
     try:
         con = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
         rows = con.execute('SELECT id, name, type FROM topics').fetchall()
     except sqlite3.DatabaseError as exc:
         raise BagError(f'{path}: not a readable SQLite3 bag ({exc})') from exc
+    try:
+        _read_sqlite3_topics(con, rows, topics, wanted)
+    except sqlite3.DatabaseError as exc:
+        problems.append(f'{DAMAGED}: {path.name}: SQLite3 reports {exc}; the messages after it skipped')
+        damaged_ns.append((0, 2 ** 63 - 1))  # where in time cannot be told
+    finally:
+        con.close()
+
+
+def _read_sqlite3_topics(con: sqlite3.Connection, rows: list, topics: dict[str, TopicData],
+                         wanted: set[str] | None) -> None:
     for tid, name, msgtype in rows:
         if wanted is not None and name not in wanted:
             continue
@@ -255,7 +354,6 @@ def _read_sqlite3(path: pathlib.Path, topics: dict[str, TopicData], problems: li
         td = topics.setdefault(name, TopicData(msgtype))
         td.log_time_ns.append(stamps)
         td.payloads.append((buf, offs, lens))
-    con.close()
 
 
 def storage_files(path: pathlib.Path) -> tuple[list[pathlib.Path], dict, list[str]]:
@@ -304,16 +402,23 @@ def read_bag(path: str | pathlib.Path, topics: list[str] | None = None) -> Bag:
     wanted = set(topics) if topics is not None else None
     out: dict[str, TopicData] = {}
     failures = []
+    damaged_ns: list[tuple[int, int]] = []
     for f in files:
         try:
-            (_read_mcap if f.suffix == '.mcap' else _read_sqlite3)(f, out, problems, wanted)
+            (_read_mcap if f.suffix == '.mcap' else _read_sqlite3)(f, out, problems, wanted, damaged_ns)
         except BagError as exc:
             failures.append(str(exc))
     if failures and len(failures) == len(files):
         raise BagError('; '.join(failures))
     problems.extend(failures)
     custom = {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
-    return Bag(path, out, problems, custom, meta.get('message_count'))
+    listed = {}
+    for entry in meta.get('topics_with_message_count') or []:
+        try:
+            listed[str(entry['topic_metadata']['name'])] = int(entry['message_count'])
+        except (KeyError, TypeError, ValueError):
+            problems.append(f'metadata.yaml: a topic entry without name or count ({entry!r:.80})')
+    return Bag(path, out, problems, custom, meta.get('message_count'), damaged_ns, listed)
 
 
 def _header_dtype_for(make: callable) -> callable:

@@ -22,9 +22,9 @@ import time
 from collections.abc import Callable
 
 import yaml
-from rosbags.rosbag2 import Writer
 
 from furuta_bench.bags.bagio import STORAGES, typestore
+from furuta_bench.bags.mcap_storage import CrcBagWriter
 
 SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
 #: libyaml's loader and dumper where PyYAML has them: a commit every half second rewrites
@@ -70,7 +70,7 @@ class SegmentedBagWriter:
         self.custom_data = dict(custom_data or {})
         self._clock = clock
         self._topics: dict[str, str] = {}
-        self._writer: Writer | None = None
+        self._writer: CrcBagWriter | None = None
         self._connections: dict[str, object] = {}
         self._segment_dir: pathlib.Path | None = None
         self._segment_count = 0
@@ -149,7 +149,7 @@ class SegmentedBagWriter:
     def _open_segment(self) -> None:
         name = f'{self.path.name}_{self._segment_count}'
         self._segment_dir = self.path / f'{name}.open'
-        self._writer = Writer(self._segment_dir, version=9, storage_plugin=STORAGES[self.storage])
+        self._writer = CrcBagWriter(self._segment_dir, version=9, storage_plugin=STORAGES[self.storage])
         for key, value in self.custom_data.items():
             self._writer.set_custom_data(key, value)
         self._writer.open()

@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import time
+from collections.abc import Callable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from furuta_bench.bags.arguments import add_record_arguments, parse_node_arguments
 from furuta_bench.bags.bagio import CONTRACT
@@ -43,6 +47,12 @@ class RecorderNode(Node):
         self.wanted = list(topics)
         self.count = 0
         self._subs: dict[str, object] = {}
+        # the drain's sentinel (spin's drain_sentinel): a token names this stop of this process,
+        # since another recorder of the same name would hear it too
+        self._sentinel_seen = ''
+        self._sentinel_pub = self.create_publisher(String, '~/drain_sentinel', 10)
+        self.create_subscription(String, '~/drain_sentinel',
+                                 lambda m: setattr(self, '_sentinel_seen', m.data), 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
         self._last_allowed_after = steady.now().nanoseconds + int(match_timeout_s * 1e9)
@@ -91,6 +101,12 @@ class RecorderNode(Node):
             self.count += 1
         return on_message
 
+    def send_sentinel(self) -> Callable[[], bool]:
+        """At the stop: a token to itself, behind every message received before it."""
+        token = f'{os.getpid()}-{time.monotonic_ns()}'
+        self._sentinel_pub.publish(String(data=token))
+        return lambda: self._sentinel_seen == token
+
 
 def record(args: argparse.Namespace) -> int:
     """Record until SIGINT/SIGTERM; the bag is closed on the way out."""
@@ -105,7 +121,8 @@ def record(args: argparse.Namespace) -> int:
     try:
         # on SIGINT, what already reached the readers' queues (a bench's last END) is written too
         spin(lambda: RecorderNode(writer, topics), ['recorder', *ros_args],
-             drain=lambda nodes: nodes[0].count if nodes else 0)
+             drain=lambda nodes: nodes[0].count if nodes else 0,
+             drain_sentinel=lambda nodes: nodes[0].send_sentinel())
     finally:
         writer.close()
         print(f'furuta bag record: {args.output} closed', file=sys.stderr)
