@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import time
@@ -81,6 +82,11 @@ def test_ctrl_c_stops_every_node(ros_env: dict[str, str], tmp_path: pathlib.Path
     assert len(pids) == 4 and not [p for p in pids if alive(p)], lines
     assert code == 0, lines[-30:]
     assert any('shutting down: SIGINT' in line for line in lines)
+    for name in started_pids(lines):  # a clean stop of each: exit 0, one line, no traceback
+        assert any(re.fullmatch(rf'\[launch\] {name} \(pid \d+\) ended: exit code 0', line)
+                   for line in lines), (name, lines[-40:])
+        assert sum(f'[{name}]: stopped by SIGINT' in line for line in lines) == 1, (name, lines[-40:])
+    assert not [line for line in lines if 'Traceback' in line or '[FATAL]' in line], lines[-60:]
 
 
 def test_a_killed_node_is_reported_respawned_where_asked_and_ends_the_launch_where_not(

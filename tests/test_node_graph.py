@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import time
@@ -327,4 +328,12 @@ def test_the_hardware_launch_file_runs_the_loop_beside_the_emulated_device(
     assert code == 0, lines[-30:]
     started = [line for line in lines if line.startswith('[launch] ') and ' started (pid ' in line]
     assert len(started) == 5, started  # the emulator, hw_bridge and the three loop nodes
+    # a clean stop of each: exit status 0, one line from each ROS node, no traceback
+    names = [line.split()[1] for line in started]
+    for name in names:
+        assert any(re.fullmatch(rf'\[launch\] {name} \(pid \d+\) ended: exit code 0', line)
+                   for line in lines), (name, lines[-40:])
+    for name in set(names) - {'device_emulator'}:
+        assert sum(f'[{name}]: stopped by SIGINT' in line for line in lines) == 1, (name, lines[-40:])
+    assert not [line for line in lines if 'Traceback' in line or '[FATAL]' in line], lines[-60:]
 
