@@ -108,6 +108,23 @@ def read_lines_in_background(stream) -> list[str]:
     return lines
 
 
+def wait_for_nodes(env: dict[str, str], names: set[str], timeout_s: float) -> bool:
+    """True once every node of ``names`` is on the graph: past its imports, spinning or about to.
+
+    A signal before that meets Python's own handler mid-import (a KeyboardInterrupt traceback);
+    a fixed sleep was not enough on a slow day (numba still importing after 10 s).
+    """
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('test_wait_for_nodes', context=context)
+    try:
+        return wait_for(lambda: names <= set(node.get_node_names()), timeout_s)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 def launch(env: dict[str, str], log_dir: pathlib.Path, *args: str) -> subprocess.Popen:
     """`furuta launch ARGS` with its output on a pipe, in a session of its own."""
     return subprocess.Popen([str(FURUTA), 'launch', *args, '--log-dir', str(log_dir)], env=env,

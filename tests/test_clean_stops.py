@@ -12,13 +12,15 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from graph import Graph, read_lines_in_background, wait_for  # noqa: E402
+from graph import Graph, read_lines_in_background, wait_for, wait_for_nodes  # noqa: E402
 
 from furuta_bench.bags.bagread import read_bag  # noqa: E402
 
-#: what a node may take from the signal to its exit [s]; the stop is taken between two callbacks
-#: and the node is then destroyed (a second on this machine's worst days)
-EXIT_LIMIT_S = 5.0
+#: what a node may take from the signal to its exit [s]: under the 10 s a launcher gives it before
+#: SIGKILL (sigterm_timeout + sigkill_timeout). The recorder writes what had arrived before the
+#: stop for up to 3 s and the bench waits 1 s for its last marker; the rest is the close (a loaded
+#: 2-core machine: up to 5.4 s for the recorder)
+EXIT_LIMIT_S = 8.0
 
 
 def _stop_and_time(proc, number: int) -> float:
@@ -52,6 +54,8 @@ def test_every_node_of_the_simulated_loop_stops_cleanly_on_either_signal(
         recorder = graph.start_tool('furuta_bench', 'recorder', '-o', str(tmp_path / 'rec_bag'))
         recorder_lines = read_lines_in_background(recorder.stdout)
         assert wait_for(lambda: 'START step/none' in (tmp_path / 'bench.log').read_text(), 90), graph.logs()
+        # every node past its imports (a signal before that meets Python's own handler)
+        assert wait_for_nodes(ros_env, {*nodes, 'recorder', 'bench_recorder'}, 90), graph.logs()
         time.sleep(2.0)  # the loop runs, the bench is inside its window, both bags fill
         order = [('joint_states', signal.SIGTERM), ('recorder', signal.SIGINT),
                  ('bench', signal.SIGTERM), ('friction_estimator', signal.SIGINT),
@@ -65,9 +69,10 @@ def test_every_node_of_the_simulated_loop_stops_cleanly_on_either_signal(
     print('signal -> exit [s]: ' + ', '.join(f'{n} {t:.2f} ({s})' for n, (t, _, s) in took.items()))
     logs = {name: (tmp_path / f'{name}.log').read_text() for name in nodes}
     logs['recorder'] = '\n'.join(recorder_lines)
+    (tmp_path / 'recorder.log').write_text(logs['recorder'])
     for name, (seconds, code, signame) in took.items():
         assert code == 0, (name, code, logs[name][-3000:])
-        assert seconds < EXIT_LIMIT_S, (name, seconds)
+        assert seconds < EXIT_LIMIT_S, (name, seconds, logs[name][-1500:])
         assert 'Traceback' not in logs[name] and '[FATAL]' not in logs[name], (name, logs[name][-3000:])
         # the bench's log also holds its recorder child's lines: count the node's own
         stops = re.findall(rf'\[{name}\]: stopped by (SIG\w+)', logs[name])

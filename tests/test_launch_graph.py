@@ -15,7 +15,15 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from graph import FURUTA, alive, launch, read_lines_in_background, started_pids, wait_for  # noqa: E402
+from graph import (  # noqa: E402
+    FURUTA,
+    alive,
+    launch,
+    read_lines_in_background,
+    started_pids,
+    wait_for,
+    wait_for_nodes,
+)
 
 from furuta_bench.analysis.score import score_bag  # noqa: E402
 from furuta_bench.sim import runner_twin  # noqa: E402
@@ -72,7 +80,8 @@ def test_ctrl_c_stops_every_node(ros_env: dict[str, str], tmp_path: pathlib.Path
     lines = read_lines_in_background(proc.stdout)
     try:
         assert wait_for(lambda: len(started_pids(lines)) == 4, 60), lines
-        time.sleep(10.0)  # past their imports (5-8 s here): up and spinning
+        assert wait_for_nodes(ros_env, set(started_pids(lines)), 90), lines  # past their imports
+        time.sleep(2.0)  # the loop running
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole foreground group
         code = proc.wait(timeout=60)
     finally:

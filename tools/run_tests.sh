@@ -15,7 +15,8 @@ run_pass() {  # exit status 5 is pytest's "no tests selected"
     return $code
 }
 
-run_pass -n "$workers" -m 'not realtime and not graph' "$@"; first=$?
-run_pass -m 'not realtime and graph' "$@"; second=$?
+# --durations: the slowest tests of each pass in the log, where CI's 30 minutes go
+run_pass -n "$workers" -m 'not realtime and not graph' --durations=15 "$@"; first=$?
+run_pass -m 'not realtime and graph' --durations=40 "$@"; second=$?
 echo "[test] first pass (${workers} workers): exit ${first}; graph pass: exit ${second}"
 (( first == 0 && second == 0 ))

@@ -71,13 +71,16 @@ fi
 req_hash="$(sha256sum requirements.txt | cut -d' ' -f1)"
 stamp="$venv/.furuta_requirements.sha256"
 if [ "$(cat "$stamp" 2>/dev/null || true)" != "$req_hash" ]; then
-    # uv (pinned in requirements.txt) fetches and unpacks the wheels in parallel: about 15 s here
-    # where pip took 100 s. Copies, not hard links to uv's cache, since step 3 edits files in place.
+    # uv (pinned in requirements.txt) fetches and unpacks the wheels in parallel: 33 s here where
+    # pip took 98 s. Copies, not hard links to uv's cache, since step 3 edits files in place; the
+    # bytecode compiled now, as pip does, since where PYTHONDONTWRITEBYTECODE is set every process
+    # would otherwise compile every module it imports, each time (six graph nodes: 40 s to start).
     uv_pin="$(grep -E '^uv==' requirements.txt || true)"
     [ -n "$uv_pin" ] || die "requirements.txt pins no uv (a line uv==<version>)"
     say "pip install $uv_pin, then uv pip install -r requirements.txt"
     "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$uv_pin"
-    "$venv/bin/uv" pip install --quiet --python "$venv/bin/python" --link-mode copy -r requirements.txt \
+    "$venv/bin/uv" pip install --quiet --python "$venv/bin/python" --link-mode copy --compile-bytecode \
+        -r requirements.txt \
         || die "uv pip install -r requirements.txt failed (the output above says which requirement)"
     echo "$req_hash" > "$stamp"
     phase_done "install of requirements.txt"

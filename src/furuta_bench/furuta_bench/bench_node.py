@@ -62,7 +62,8 @@ class BenchNode(Node):
         self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', MARKER_QOS)
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
         self._bag, scoring = values['record_bag'], values['score_bags']
-        self._recorder = start_recorder(self._bag, CONTRACT) if self._bag and not scoring else None
+        self._recorder_name, record = f'{self.get_name()}_recorder', self._bag and not scoring
+        self._recorder = start_recorder(self._bag, CONTRACT, self._recorder_name) if record else None
         # a swing-up must be caught before the first window (the controller's status says when)
         self._ready, self._caught = False, not values['wait_for_catch']
         if not self._caught:
@@ -84,9 +85,9 @@ class BenchNode(Node):
     def _on_state(self, t: int, x: tuple[float, float, float, float]) -> None:
         self._last_t, t = t, t + self.sequencer.lead_ns  # answered ahead (seq.BenchSequencer)
         if not self._ready:
-            # start when the recorder listens (it alone subscribes to the markers) and the
-            # parameter service answers
-            recording = self._recorder is None or self._cycle.get_subscription_count() > 0
+            # start when its own recorder listens to the markers and the parameter service answers
+            recording = self._recorder is None or self._recorder_name in {
+                i.node_name for i in self.get_subscriptions_info_by_topic('/furuta/cycle')}
             self._ready = recording and self._caught and (self.identifying or
                                                           self._client.service_is_ready())
             if not self._ready:

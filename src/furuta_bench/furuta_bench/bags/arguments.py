@@ -19,6 +19,8 @@ def add_record_arguments(parser: argparse.ArgumentParser) -> None:
                         help='commit a segment every S seconds: about the most a crash loses '
                         '(default 0.5, so that a crash loses under 1 s)')
     parser.add_argument('--use-sim-time', action='store_true', help='log times from /clock')
+    parser.add_argument('--node-name', default='recorder',
+                        help="the recorder node's name (default recorder; the bench's is <bench>_recorder)")
 
 
 def add_play_arguments(parser: argparse.ArgumentParser) -> None:

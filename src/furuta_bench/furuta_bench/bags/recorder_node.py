@@ -35,14 +35,17 @@ def message_class(msgtype: str) -> type:
 
 
 LAST_TOPIC = '/furuta/cycle'
+#: the longest a stop spends writing what had arrived before it [s]: under the 5 s a launcher
+#: waits before it escalates, for a recorder that has fallen behind a loaded graph
+DRAIN_S = 3.0
 
 
 class RecorderNode(Node):
     """Raw subscriptions into a segmented bag."""
 
-    def __init__(self, writer: SegmentedBagWriter, topics: list[str], *,
+    def __init__(self, writer: SegmentedBagWriter, topics: list[str], *, name: str = 'recorder',
                  match_timeout_s: float = 5.0) -> None:
-        super().__init__('recorder')
+        super().__init__(name)
         self.writer = writer
         self.wanted = list(topics)
         self.count = 0
@@ -120,8 +123,8 @@ def record(args: argparse.Namespace) -> int:
     ros_args = ['--ros-args', '-p', 'use_sim_time:=true'] if args.use_sim_time else []
     try:
         # on SIGINT, what already reached the readers' queues (a bench's last END) is written too
-        spin(lambda: RecorderNode(writer, topics), ['recorder', *ros_args],
-             drain=lambda nodes: nodes[0].count if nodes else 0,
+        spin(lambda: RecorderNode(writer, topics, name=args.node_name), ['recorder', *ros_args],
+             drain=lambda nodes: nodes[0].count if nodes else 0, drain_s=DRAIN_S,
              drain_sentinel=lambda nodes: nodes[0].send_sentinel())
     finally:
         writer.close()

@@ -11,10 +11,10 @@ import subprocess
 import sys
 
 
-def start_recorder(output: str, topics: list[str] | tuple[str, ...]) -> subprocess.Popen:
-    """``furuta bag record`` of ``topics`` into ``output``, as a child process."""
+def start_recorder(output: str, topics: list[str] | tuple[str, ...], node_name: str) -> subprocess.Popen:
+    """``furuta bag record`` of ``topics`` into ``output`` as node ``node_name``, a child process."""
     return subprocess.Popen([sys.executable, '-m', 'furuta_bench.bags.recorder_node', '-o', output,
-                             *topics])
+                             '--node-name', node_name, *topics])
 
 
 def stop_recorder(process: subprocess.Popen | None, timeout_s: float = 20.0) -> None:

@@ -170,6 +170,9 @@ class Supervisor:
                     proc.wait(timeout=wait_s)
                 except subprocess.TimeoutExpired:
                     self.say(f'{entry.action.label} did not stop on {sig.name} in {wait_s:.0f} s')
+            if not entry.reported and proc.returncode is not None:  # how each one stopped
+                entry.reported = True
+                self.say(f'{entry.action.label} (pid {proc.pid}) ended: {describe_exit(proc.returncode)}')
             # the group may hold children of the node: none outlives the launch
             with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(proc.pid, signal.SIGKILL)

@@ -2,14 +2,11 @@
 
 ``make setup`` drops numba's caches after each build (they are keyed by each function's own
 file only, so a changed kernel in another module could be served stale) and then runs this,
-which fills them again: ``python -m furuta_bench.sim.warmup``. It also imports what the nodes
-and the plots import, once: uv installs the wheels without compiling their bytecode, and the
-first graph otherwise started six processes that all compiled the same rclpy modules at once.
+which fills them again: ``python -m furuta_bench.sim.warmup``.
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 
 import numpy as np
@@ -22,15 +19,6 @@ from furuta_friction.estimators import MODEL_NAMES, make_estimator
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant
-
-#: every node's module (their imports pull in rclpy and the message packages) and the plots'
-NODE_MODULES = (
-    'furuta_plant_sim.plant_sim_node', 'furuta_controller.observer_node',
-    'furuta_controller.controller_node', 'furuta_friction.friction_estimator_node',
-    'furuta_hw_bridge.hw_bridge_node', 'furuta_hw_bridge.emulator', 'furuta_bench.bench_node',
-    'furuta_bench.bags.recorder_node', 'furuta_bench.bags.player_node',
-    'furuta_bench.display.joint_state_node', 'furuta_bench.composed_graph_node',
-    'furuta_bench.cli', 'rclpy.experimental', 'matplotlib.pyplot')
 
 
 def main() -> None:
@@ -45,10 +33,6 @@ def main() -> None:
     for model in MODEL_NAMES:
         make_estimator(model, FrictionParams(), 1e-3).step(0.1, control=0.01)
     print(f'[setup] numba kernels compiled in {time.perf_counter() - started:.1f} s')
-    started = time.perf_counter()
-    for module in NODE_MODULES:
-        importlib.import_module(module)
-    print(f'[setup] the nodes\' modules imported (bytecode written) in {time.perf_counter() - started:.1f} s')
 
 
 if __name__ == '__main__':
