@@ -71,10 +71,10 @@ fi
 req_hash="$(sha256sum requirements.txt | cut -d' ' -f1)"
 stamp="$venv/.furuta_requirements.sha256"
 if [ "$(cat "$stamp" 2>/dev/null || true)" != "$req_hash" ]; then
-    # uv (pinned in requirements.txt) fetches and unpacks the wheels in parallel: 33 s here where
-    # pip took 98 s. Copies, not hard links to uv's cache, since step 3 edits files in place; the
-    # bytecode compiled now, as pip does, since where PYTHONDONTWRITEBYTECODE is set every process
-    # would otherwise compile every module it imports, each time (six graph nodes: 40 s to start).
+    # uv (pinned in requirements.txt) fetches, unpacks and compiles the wheels in parallel: 64 s
+    # here where pip took 98 s. Copies, not hard links to uv's cache, since step 3 edits files in
+    # place. The bytecode is compiled now, as pip does: where PYTHONDONTWRITEBYTECODE is set, every
+    # process would otherwise compile every module it imports, each time it starts.
     uv_pin="$(grep -E '^uv==' requirements.txt || true)"
     [ -n "$uv_pin" ] || die "requirements.txt pins no uv (a line uv==<version>)"
     say "pip install $uv_pin, then uv pip install -r requirements.txt"
