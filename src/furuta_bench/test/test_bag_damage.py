@@ -35,6 +35,20 @@ def whole_bag(tmp_path_factory, small_chunks) -> pathlib.Path:
     return path
 
 
+def _copy_and_its_chunks(whole_bag: pathlib.Path, tmp_path: pathlib.Path) -> tuple:
+    """A copy of the bag to damage: bag, its .mcap, the bytes, record offsets and lengths, chunks.
+
+    The offsets and lengths are those of the records' bodies; chunks are the indexes of the chunk
+    records among them.
+    """
+    bag = tmp_path / 'bag'
+    shutil.copytree(whole_bag, bag)
+    path = bag / 'bag.mcap'
+    data = np.fromfile(path, np.uint8)
+    ops, offs, lens, _ = bagread._scan_records(data, 8, len(data))
+    return bag, path, data, offs, lens, np.flatnonzero(ops == bagread.OP_CHUNK)
+
+
 def _scored(path: pathlib.Path) -> tuple[dict[tuple, np.ndarray], list[str]]:
     problems: list[str] = []
     windows = score.score_bag(path, problems=problems)
@@ -53,24 +67,18 @@ def test_the_undamaged_bag_scores_every_window_with_no_problem(whole_bag):
 
 def test_a_chunk_failing_its_crc_is_named_with_its_offset_and_its_window_not_scored(whole_bag, tmp_path):
     """One flipped bit in a middle chunk: that chunk named by offset, its window left out."""
-    bag = tmp_path / 'bag'
-    shutil.copytree(whole_bag, bag)
-    path = bag / 'bag.mcap'
-    data = np.fromfile(path, np.uint8)
-    ops, offs, lens, _ = bagread._scan_records(data, 8, len(data))
-    chunks = np.flatnonzero(ops == bagread.OP_CHUNK)
+    bag, path, data, offs, lens, chunks = _copy_and_its_chunks(whole_bag, tmp_path)
     middle = chunks[len(chunks) // 2]  # a chunk of the middle window's states
     at = int(offs[middle] + lens[middle] // 2)
     data[at] ^= 0x01
     data.tofile(path)
-    blob = data
     got, problems = _scored(bag)
     reference, _ = _scored(whole_bag)
     damaged = [p for p in problems if 'fails its CRC' in p]
     assert len(damaged) == 1, problems
     offset = int(damaged[0].split('the chunk at byte ')[1].split()[0])
     assert offset == offs[middle] - 9
-    assert blob[offset] == mcap_storage.OP_CHUNK
+    assert data[offset] == mcap_storage.OP_CHUNK
     assert len(got) == 2
     for key, q in got.items():
         np.testing.assert_array_equal(q, reference[key])
@@ -79,12 +87,8 @@ def test_a_chunk_failing_its_crc_is_named_with_its_offset_and_its_window_not_sco
 
 def test_a_chunk_whose_crc_was_zeroed_is_damage_in_a_file_of_this_writer(whole_bag, tmp_path):
     """A zeroed CRC field cannot pass a chunk off as unverified in this writer's file."""
-    bag = tmp_path / 'bag'
-    shutil.copytree(whole_bag, bag)
-    path = bag / 'bag.mcap'
-    data = np.fromfile(path, np.uint8)
-    ops, offs, _, _ = bagread._scan_records(data, 8, len(data))
-    o = int(offs[np.flatnonzero(ops == bagread.OP_CHUNK)[5]])
+    bag, path, data, offs, _, chunks = _copy_and_its_chunks(whole_bag, tmp_path)
+    o = int(offs[chunks[5]])
     data[o + 24:o + 28] = 0
     data.tofile(path)
     got, problems = _scored(bag)
