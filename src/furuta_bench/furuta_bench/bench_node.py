@@ -39,7 +39,7 @@ from furuta_ros_support.ros_plumbing import (
     declare_read_only,
     set_string_parameter,
     spin,
-    subscribe_controller_phase,
+    subscribe_controller_status,
     subscribe_raw,
 )
 
@@ -64,10 +64,10 @@ class BenchNode(Node):
         self._bag, scoring = values['record_bag'], values['score_bags']
         self._recorder_name, record = f'{self.get_name()}_recorder', self._bag and not scoring
         self._recorder = start_recorder(self._bag, CONTRACT, self._recorder_name) if record else None
-        # a swing-up must be caught before the first window (the controller's status says when)
-        self._ready, self._caught = False, not values['wait_for_catch']
-        if not self._caught:
-            subscribe_controller_phase(self, self._on_phase)
+        # a swing-up must be caught before the first window, and no window opens before the
+        # controller has received a reference (one sent before its subscription matched is lost)
+        self._ready, self._caught, self._heard = False, not values['wait_for_catch'], self.identifying
+        subscribe_controller_status(self, self._on_controller)
         self._last_t, self._finished = 0, False
         if scoring:  # nothing to run: score the bags, then close
             self._report(scoring.split(':'))
@@ -88,8 +88,8 @@ class BenchNode(Node):
             # start when its own recorder listens to the markers and the parameter service answers
             recording = self._recorder is None or self._recorder_name in {
                 i.node_name for i in self.get_subscriptions_info_by_topic('/furuta/cycle')}
-            self._ready = recording and self._caught and (self.identifying or
-                                                          self._client.service_is_ready())
+            self._ready = recording and self._caught and self._heard and (
+                self.identifying or self._client.service_is_ready())
             if not self._ready:
                 self._reference.publish(t, (0.0, 0.0, 0.0, 0.0))
                 if self.identifying:
@@ -110,8 +110,9 @@ class BenchNode(Node):
         if action.done and not self._finished:
             self._finish()
 
-    def _on_phase(self, phase: str) -> None:
-        if phase == 'balance' and not self._caught:
+    def _on_controller(self, values: dict[str, str]) -> None:
+        self._heard = self._heard or values.get('references_received', '0') != '0'
+        if values.get('phase') == 'balance' and not self._caught:
             self._caught = True
             self.get_logger().info('bench: the controller balances; the plan starts')
 

@@ -29,7 +29,10 @@ graph's setting) a sample also waits until a reference stamped at or after it is
 as references keep coming (one within :data:`REFERENCE_SOURCE_S` of wall time): the law then
 uses the lockstep runner's reference whatever the bench's lag, and with no bench, or after its
 plan, nothing waits for more than that. With ``latest`` a late reference leaves the previous
-one in force (:class:`~furuta_ros_support.references_by_stamp.ReferencesByStamp`).
+one in force (:class:`~furuta_ros_support.references_by_stamp.ReferencesByStamp`). The count of
+references received goes out on the controller's status: the bench opens no window before it is
+above zero, since a reference published before the controller's subscription matched is lost
+(then the controller tracks zero through the window's start, as it did in 1 of 3 lockstep runs).
 """
 
 from __future__ import annotations
@@ -88,7 +91,9 @@ def build_settings(v: dict) -> ControllerSettings:
 
 
 #: with reference_sync: same_stamp, references count as coming while one arrived this recently [s]
-REFERENCE_SOURCE_S = 0.1
+#: (wall time: a bench stalled longer lets the loop run on the held reference; the cost of a long
+#: one is a single wait of this length when the bench's plan ends)
+REFERENCE_SOURCE_S = 1.0
 
 
 class StampedControlLoop:
@@ -108,6 +113,7 @@ class StampedControlLoop:
         self._latest_estimated: tuple | None = None
         self.late_samples = 0
         self.references = ReferencesByStamp()
+        self.references_received = 0
         self._active: ControllerSettings | None = None
         self._law = None
         self._filter: FirstOrderLowPass | None = None
@@ -141,6 +147,7 @@ class StampedControlLoop:
         Returns (stamp, torque) of a sample that waited for it (``reference_sync: same_stamp``).
         """
         self.references.add(ns, x_ref)
+        self.references_received += 1
         self._last_reference_wall_ns = self._clock_ns()
         return self.poll(s)
 

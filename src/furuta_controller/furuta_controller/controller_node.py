@@ -10,7 +10,7 @@ F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain`
 input, or no fresh state for ``stale_periods`` periods once the loop has run (not judged right
 after a stall of this process: ``own_stalls``), latches a fault: the output is zero (published
 every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status
-goes to /furuta/status at 10 Hz, with the law's ``phase``: excite, pump or balance.
+goes to /furuta/status at 10 Hz: the law's ``phase`` (excite, pump, balance), ``references_received``.
 """
 
 from __future__ import annotations
@@ -138,11 +138,11 @@ class ControllerNode(Node):
 
     def _publish_status(self) -> None:
         faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
-        dog = self._staleness
-        self._status.publish(faults, {'fault_latched': str(self.latch.active).lower(),
-                                      'phase': self.loop.phase, 'late_samples': str(self.loop.late_samples),
-                                      'own_stalls': str(dog.own_stalls),
-                                      'longest_state_gap_ms': f'{dog.longest_gap_ns * 1e-6:.1f}'})
+        loop, dog = self.loop, self._staleness
+        self._status.publish(faults, {
+            'fault_latched': str(self.latch.active).lower(), 'phase': loop.phase,
+            'late_samples': str(loop.late_samples), 'references_received': str(loop.references_received),
+            'own_stalls': str(dog.own_stalls), 'longest_state_gap_ms': f'{dog.longest_gap_ns * 1e-6:.1f}'})
 
 
 def main(args: list[str] | None = None) -> None:

@@ -187,6 +187,7 @@ def test_same_stamp_reference_sync_waits_for_the_reference_of_the_state() -> Non
     stamp, torque = loop.on_reference(s, 2, r2)
     assert stamp == 2
     np.testing.assert_allclose(torque, _torque_with_reference(s, r2))
+    assert loop.references_received == 2  # on the status: the bench opens no window before one
 
 
 def test_same_stamp_reference_sync_stops_waiting_when_references_stop() -> None:
@@ -214,6 +215,7 @@ def test_without_any_reference_nothing_waits(sync: str) -> None:
     s = build_settings({**VALUES, 'use_friction': False, 'reference_sync': sync})
     loop = StampedControlLoop(clock_ns=FakeClock())
     np.testing.assert_allclose(loop.on_state(s, 1, X, 'measured'), lq_torque(s, X))
+    assert loop.references_received == 0
 
 
 def test_latest_reference_sync_never_waits_for_a_late_reference() -> None:

@@ -42,14 +42,24 @@ class ParamSpec:
             else:
                 d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
                                                              to_value=float(self.high), step=0.0)]
-        if isinstance(self.default, float):
-            d.dynamic_typing = True  # `param set x 3400` sends an integer; accept it as a number
+        # the type is checked by :meth:`check`, whose reason names the parameter and the value
+        # (rclpy's own says only "Wrong parameter type"); `param set x 3400` sends an integer,
+        # which a float parameter takes as a number
+        d.dynamic_typing = True
         return d
 
     def check(self, value: Any) -> str | None:
         """Reason the value is refused, or None."""
         if isinstance(self.default, bool) != isinstance(value, bool):
             return f'{self.name} = {value!r}: must be {type(self.default).__name__}'
+        for kind, label in ((str, 'a string'), (int, 'an integer')):
+            if isinstance(self.default, kind) and not isinstance(value, kind):
+                return f'{self.name} = {value!r}: must be {label}'
+        if isinstance(self.default, (list, tuple)):
+            if isinstance(value, str) or not isinstance(value, Sequence):
+                return f'{self.name} = {value!r}: must be a list'
+            if self.default and not all(_same_kind(v, self.default[0]) for v in value):
+                return f'{self.name} = {value!r}: every entry must be {type(self.default[0]).__name__}'
         if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
             if not isinstance(value, (int, float)):
                 return f'{self.name} = {value!r}: must be a number'
@@ -62,3 +72,12 @@ class ParamSpec:
         if self.choices and value not in self.choices:
             return f'{self.name} = {value!r}: must be one of {", ".join(self.choices)}'
         return None
+
+
+def _same_kind(value: Any, like: Any) -> bool:
+    """``value`` is of ``like``'s kind: bool, number (int or float), or str."""
+    if isinstance(like, bool) or isinstance(value, bool):
+        return isinstance(like, bool) and isinstance(value, bool)
+    if isinstance(like, (int, float)):
+        return isinstance(value, (int, float))
+    return isinstance(value, type(like))

@@ -298,15 +298,18 @@ class StatusPublisher:
         self._pub.publish(msg)
 
 
-def subscribe_controller_phase(node: Node, callback: Callable[[str], None]) -> None:
-    """Call ``callback(phase)`` with each ``phase`` the controller reports on /furuta/status (10 Hz)."""
+def subscribe_controller_status(node: Node, callback: Callable[[dict[str, str]], None]) -> None:
+    """Call ``callback(values)`` with the key/value pairs of each controller status (10 Hz)."""
     def on_status(msg: DiagnosticArray) -> None:
         for status in msg.status:
             if status.name == 'controller':
-                for pair in status.values:
-                    if pair.key == 'phase':
-                        callback(pair.value)
+                callback({pair.key: pair.value for pair in status.values})
     node.create_subscription(DiagnosticArray, '/furuta/status', on_status, 10)
+
+
+def subscribe_controller_phase(node: Node, callback: Callable[[str], None]) -> None:
+    """Call ``callback(phase)`` with each ``phase`` the controller reports on /furuta/status (10 Hz)."""
+    subscribe_controller_status(node, lambda values: 'phase' in values and callback(values['phase']))
 
 
 #: declared by the loop nodes; :func:`spin` applies it before the executor starts its threads
