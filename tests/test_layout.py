@@ -130,7 +130,7 @@ def test_furuta_bench_is_split_by_role() -> None:
     top = sorted(p.name for p in root.glob('*.py'))
     assert top == ['__init__.py', 'bench_node.py', 'composed_graph_node.py', 'sequencer.py']
     subpackages = sorted(p.parent.name for p in root.glob('*/__init__.py'))
-    assert subpackages == ['analysis', 'bags', 'cli', 'display', 'launching', 'sim']
+    assert subpackages == ['analysis', 'bags', 'cli', 'display', 'faults', 'launching', 'sim']
     for name in subpackages:
         doc = ast.get_docstring(ast.parse((root / name / '__init__.py').read_text()))
         assert doc and len(doc.split()) > 10, f'{name}/__init__.py says what belongs there'

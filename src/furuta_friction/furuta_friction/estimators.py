@@ -232,3 +232,17 @@ def make_estimator(model: str, params: FrictionParams, sample_time: float) -> Fr
     """Build the estimator called ``model`` (one of :data:`MODEL_NAMES`)."""
     model_code(model)
     return _CLASSES[model](params, sample_time)
+
+
+def handover_state(old: FrictionEstimator, last_output: float, new: FrictionEstimator) -> None:
+    """Start ``new`` from ``old``'s state so that a live switch adds no transient of its own.
+
+    ``new`` starts from ``old``'s z [Nm] if ``old`` is dynamic, else from the static map's last
+    estimate ``last_output`` [Nm]; either clipped to the new stiction levels [-F_s-, F_s+]
+    (non-finite: 0). The clip matters after forward-Euler LuGre, whose state is left to diverge
+    (z of 4e25 Nm was handed to Dahl that way, and its estimate with it), and after an observer,
+    whose injection can hold z beyond the stiction level while the arm sticks.
+    """
+    p = new.params
+    z0 = old.z if old.dynamic else last_output
+    new.reset(max(-p.F_s_neg, min(p.F_s_pos, z0)) if math.isfinite(z0) else 0.0)

@@ -30,7 +30,7 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-from .estimators import MODEL_NAMES, FrictionEstimator, load_kernels, make_estimator
+from .estimators import MODEL_NAMES, handover_state, load_kernels, make_estimator
 from .params import FrictionParams
 
 
@@ -67,13 +67,6 @@ def build_settings(values: dict) -> EstimatorSettings:
     friction = {f.name: float(values[f.name]) for f in dataclasses.fields(FrictionParams)}
     return EstimatorSettings(values['model'], float(values['sample_time']), values['velocity_source'],
                              FrictionParams(**friction))
-
-
-def handover_state(old: FrictionEstimator, last_output: float, new: FrictionEstimator) -> None:
-    """Start ``new`` from ``old``'s state so that switching adds no transient of its own."""
-    p = new.params
-    z0 = old.z if old.dynamic else max(-p.F_s_neg, min(p.F_s_pos, last_output))
-    new.reset(z0)
 
 
 class FrictionEstimatorNode(Node):
@@ -126,8 +119,9 @@ class FrictionEstimatorNode(Node):
         if settings is not self._active:
             new = make_estimator(settings.model, settings.params, settings.sample_time)
             handover_state(self._estimator, self._last_output, new)
+            if settings.model != self._active.model:  # not for each parameter change
+                self.get_logger().info(f'friction model now {settings.model}')
             self._estimator, self._active = new, settings
-            self.get_logger().info(f'friction model now {settings.model}')
         # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
         control = self._last_torque - self._last_output
         track, x_ref = (1.0 if self._tracking else 0.0), self._references.at(ns)

@@ -28,9 +28,9 @@ and scores on another: per candidate, the grid value is chosen on the fitting pa
 held-out residual variance is compared with the current model's by a held-out BIC,
 ``n_eff ln(MSE_now / MSE_cand) − k ln(n_eff)``, with ``n_eff`` the validation samples divided by
 the residual's correlation length (smoothed derivatives make neighbours dependent). The best
-candidate is added if that is positive and it lowers the held-out error by at least
-``min_gain`` (5 %); then the search repeats on the extended model, and stops — saying so — when
-no candidate pays.
+candidate is added if that is at least :data:`MIN_BIC_GAIN` and it lowers the held-out error by
+at least ``min_gain`` (5 %); then the search repeats on the extended model, and stops — saying
+so — when no candidate pays.
 """
 
 from __future__ import annotations
@@ -55,6 +55,10 @@ ROTARY = ('arm', 'free', 'dc_motor', 'pendulum', 'gravity_joint', 'furuta_arm', 
 #: rows of the Furuta plant in closed loop (furuta_bench.analysis.weakform): their effects give per-sample
 #: columns (Effect.weak) that the weak segment integrates against its test functions
 WEAK_ROWS = ('furuta_arm', 'furuta_pendulum')
+#: the held-out BIC gain an effect must reach: 2 is "positive evidence" on Kass and Raftery's scale
+#: (JASA 90, 1995); on 80 weak-form rows of the clean closed loop a one-sample input delay reaches
+#: 0.8 (held-out error -6 %): noise, which a positive gain alone lets in.
+MIN_BIC_GAIN = 2.0
 
 
 # -- one run as regression data --------------------------------------------------------------------
@@ -578,7 +582,7 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
             steps.append(Step(order, None, 'no candidate left to test'))
             break
         top = ranked[0]
-        if top['heldout_bic_gain'] <= 0 or top['reduction'] < min_gain:
+        if top['heldout_bic_gain'] < MIN_BIC_GAIN or top['reduction'] < min_gain:
             steps.append(Step(order, None, f'best candidate {top["effect"]} lowers the held-out error by '
                               f'{100 * top["reduction"]:.1f} % (held-out BIC gain '
                               f'{top["heldout_bic_gain"]:.1f}): not worth its parameters; stop'))
