@@ -24,12 +24,12 @@ class Graph:
         self.logdir = logdir
         self.procs: list[subprocess.Popen] = []
 
-    def start(self, package: str, executable: str, *params: str) -> subprocess.Popen:
-        """Start ``package executable`` with ``-p`` parameters."""
+    def start(self, package: str, executable: str, *params: str, log_name: str = '') -> subprocess.Popen:
+        """Start ``package executable`` with ``-p`` parameters; its log is ``log_name or executable``.log."""
         args = [str(FURUTA), 'run', package, executable]
         if params:
             args += ['--ros-args'] + [x for p in params for x in ('-p', p)]
-        log = open(self.logdir / f'{executable}.log', 'w')
+        log = open(self.logdir / f'{log_name or executable}.log', 'w')
         proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         self.procs.append(proc)

@@ -7,8 +7,9 @@ and with ``reference_sync: same_stamp`` the reference of that stamp, until the n
 (then that one, with the newest inputs: ``late_samples``); then ``M = controller(x - x_ref) +
 F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
 ``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's stamp. Safety: a NaN or infinite
-input, or no fresh state for ``stale_periods`` periods once the loop has run (not judged right
-after a stall of this process: ``own_stalls``), latches a fault: the output is zero (published
+input, or no fresh input for ``stale_periods`` periods once the loop has run (the measured state,
+the observer's if fed back, the friction estimate if waited for; named in the fault; not judged
+right after a stall of this process: ``own_stalls``), latches a fault: the output is zero (published
 every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status
 goes to /furuta/status at 10 Hz: the law's ``phase`` (excite, pump, balance), ``references_received``.
 """
@@ -30,7 +31,7 @@ from furuta_ros_support.ros_plumbing import (
 )
 
 from .control_loop import StampedControlLoop, build_settings, load_kernels
-from .safety import StalenessWatchdog
+from .safety import InputWatchdog
 
 SPECS = [
     ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
@@ -64,6 +65,7 @@ SPECS = [
 #: states received before the staleness watchdog arms, and its check interval [s] (staleness over
 #: stale_periods checked every 10 ms: a timer at the loop rate would compete with the states)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
+FRICTION_TOPIC = '/furuta/friction_estimate'  # watched when the law waits for it (same_stamp)
 
 
 class ControllerNode(Node):
@@ -75,8 +77,7 @@ class ControllerNode(Node):
         self.loop = StampedControlLoop()
         self.latch = self.loop.latch
         load_kernels()  # numba's first call (0.45 s) before the first state, not on it
-        self._last_state_ns: int | None = None
-        self._states_seen = 0
+        self._inputs = InputWatchdog(WATCHDOG_S, ARM_AFTER_STATES)  # each named when it stops
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
         self._status = StatusPublisher(self, 'controller', 'furuta')
         subscribe_raw(self, 'state', '/furuta/measured_state',
@@ -89,7 +90,6 @@ class ControllerNode(Node):
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
-        self._staleness = StalenessWatchdog(WATCHDOG_S)
         self.create_timer(WATCHDOG_S, self._watchdog)
         self.create_timer(0.1, self._publish_status)
 
@@ -97,15 +97,11 @@ class ControllerNode(Node):
         self._publish(self.loop.on_reference(self.settings.current, ns, x))
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float], key: str) -> None:
-        if key == 'measured':
-            # fresh state, whether or not a command follows; the staleness check arms once the
-            # loop has run (start-up discovery can pause the first messages for a while)
-            self._states_seen += 1
-            if self._states_seen >= ARM_AFTER_STATES:
-                self._last_state_ns = self._clock_ns()
+        self._inputs.seen(f'/furuta/{key}_state', self._clock_ns())  # fresh, whether or not a command follows
         self._publish((ns, self.loop.on_state(self.settings.current, ns, x, key)))
 
     def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
+        self._inputs.seen(FRICTION_TOPIC, self._clock_ns())
         self._publish((ns, self.loop.on_friction(self.settings.current, ns, torque)))
 
     def _publish(self, sample: tuple[int, float | None] | None) -> None:
@@ -118,15 +114,18 @@ class ControllerNode(Node):
     def _watchdog(self) -> None:
         s = self.settings.current
         now = self._clock_ns()
-        if self._staleness.stale(self._last_state_ns, now, s.sample_time, s.stale_periods):
-            self.latch.trip(f'no fresh state for {s.stale_periods} periods')
+        for name in self._inputs.missing(now, s.sample_time, s.stale_periods):
+            reason = f'no {name} for {s.stale_periods} periods'
+            watched = name != FRICTION_TOPIC or (s.use_friction and s.wait_for_friction)
+            if watched and self.latch.trip(reason):
+                self.get_logger().error(f'fault latched, torque zero until ~/clear_fault: {reason}')
         if self.latch.active:
             self._pub.publish(now, 0.0)
         self._publish(self.loop.poll(s))  # a sample whose references stopped coming
 
     def _on_clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         cleared = self.latch.clear()
-        self._last_state_ns, self._states_seen = None, 0
+        self._inputs.disarm()
         response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
         return response
 
@@ -138,11 +137,12 @@ class ControllerNode(Node):
 
     def _publish_status(self) -> None:
         faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
-        loop, dog = self.loop, self._staleness
+        loop, dog = self.loop, self._inputs
         self._status.publish(faults, {
             'fault_latched': str(self.latch.active).lower(), 'phase': loop.phase,
             'late_samples': str(loop.late_samples), 'references_received': str(loop.references_received),
-            'own_stalls': str(dog.own_stalls), 'longest_state_gap_ms': f'{dog.longest_gap_ns * 1e-6:.1f}'})
+            'own_stalls': str(dog.check.own_stalls),
+            'longest_state_gap_ms': f'{dog.longest_gap_ns.get("/furuta/measured_state", 0) * 1e-6:.1f}'})
 
 
 def main(args: list[str] | None = None) -> None:

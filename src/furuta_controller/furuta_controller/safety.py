@@ -37,10 +37,12 @@ class FaultLatch:
         """True while the output must be zero."""
         return bool(self.reasons) or self.emergency_stop
 
-    def trip(self, reason: str) -> None:
-        """Latch a fault (repeated reasons are kept once)."""
-        if reason not in self.reasons:
-            self.reasons.append(reason)
+    def trip(self, reason: str) -> bool:
+        """Latch a fault (repeated reasons are kept once); True when ``reason`` is new."""
+        if reason in self.reasons:
+            return False
+        self.reasons.append(reason)
+        return True
 
     def stop(self) -> None:
         """Emergency stop."""
@@ -77,12 +79,55 @@ class StalenessWatchdog:
         self.own_stalls = 0
         self.longest_gap_ns = 0  # the longest time without input seen at an on-time check
 
-    def stale(self, last_ns: int | None, now_ns: int, period_s: float, max_periods: int) -> bool:
-        """True when the input is stale and this check came on time."""
+    def on_time(self, now_ns: int) -> bool:
+        """Record a check at ``now_ns``; False when it came late (this process stalled)."""
         previous, self._last_check_ns = self._last_check_ns, now_ns
         if previous is not None and now_ns - previous > 2 * self.check_interval_ns:
             self.own_stalls += 1
             return False
+        return True
+
+    def stale(self, last_ns: int | None, now_ns: int, period_s: float, max_periods: int) -> bool:
+        """True when the input is stale and this check came on time."""
+        if not self.on_time(now_ns):
+            return False
         if last_ns is not None:
             self.longest_gap_ns = max(self.longest_gap_ns, now_ns - last_ns)
         return is_stale(last_ns, now_ns, period_s, max_periods)
+
+
+class InputWatchdog:
+    """The inputs a loop waits for, by name, each judged stale as :class:`StalenessWatchdog` judges.
+
+    An input arms after ``arm_after`` messages of it (start-up discovery can pause the first
+    ones for a while). :meth:`missing` names every armed input that has not come for more than
+    ``max_periods`` periods, at a check that came on time: one judgement of this process's own
+    stall for all of them, so a stalled controller blames none of its inputs.
+    """
+
+    def __init__(self, check_interval_s: float, arm_after: int = 100) -> None:
+        self.check = StalenessWatchdog(check_interval_s)
+        self.arm_after = int(arm_after)
+        self._counts: dict[str, int] = {}
+        self._last_ns: dict[str, int] = {}
+        self.longest_gap_ns: dict[str, int] = {}  # per input, at on-time checks
+
+    def seen(self, name: str, now_ns: int) -> None:
+        """A message of input ``name`` at ``now_ns``."""
+        count = self._counts[name] = self._counts.get(name, 0) + 1
+        if count >= self.arm_after:
+            self._last_ns[name] = now_ns
+
+    def disarm(self) -> None:
+        """Forget every input (after a fault is cleared: each arms again once it runs)."""
+        self._counts.clear()
+        self._last_ns.clear()
+
+    def missing(self, now_ns: int, period_s: float, max_periods: int) -> list[str]:
+        """Names of the armed inputs stale at this check (none when the check came late)."""
+        if not self.check.on_time(now_ns):
+            return []
+        for name, last in self._last_ns.items():
+            self.longest_gap_ns[name] = max(self.longest_gap_ns.get(name, 0), now_ns - last)
+        return [name for name, last in self._last_ns.items()
+                if is_stale(last, now_ns, period_s, max_periods)]

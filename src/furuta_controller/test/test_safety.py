@@ -3,7 +3,14 @@
 import math
 import random
 
-from furuta_controller.safety import FaultLatch, StalenessWatchdog, all_finite, is_stale, safe_torque
+from furuta_controller.safety import (
+    FaultLatch,
+    InputWatchdog,
+    StalenessWatchdog,
+    all_finite,
+    is_stale,
+    safe_torque,
+)
 from furuta_plant_sim.model import FurutaParams
 
 
@@ -51,3 +58,22 @@ def test_the_staleness_watchdog_judges_nothing_right_after_its_own_stall() -> No
     assert not dog.stale(265 * ms, 270 * ms, 1e-3, 200)  # the queued states came in
     assert dog.stale(265 * ms, 466 * ms, 1e-3, 200) is False  # late check again
     assert dog.stale(265 * ms, 476 * ms, 1e-3, 200)  # on time, 211 ms without a state: stale
+
+
+def test_the_input_watchdog_names_each_input_that_stopped_once_armed() -> None:
+    """Armed after arm_after messages; at an on-time check, every stale input is named."""
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=3)
+    for k in range(3):
+        dog.seen('/furuta/measured_state', k * ms)
+        dog.seen('/furuta/friction_estimate', k * ms)
+    dog.seen('/furuta/estimated_state', 0)  # one message: not armed
+    assert dog.missing(5 * ms, 1e-3, 10) == []
+    for k in range(3, 20):
+        dog.seen('/furuta/measured_state', k * ms)  # the estimator died after 2 ms
+    assert dog.missing(14 * ms, 1e-3, 10) == ['/furuta/friction_estimate']
+    assert dog.missing(60 * ms, 1e-3, 10) == []  # a late check (this process stalled): no verdict
+    assert dog.missing(65 * ms, 1e-3, 10) == ['/furuta/measured_state', '/furuta/friction_estimate']
+    assert dog.longest_gap_ns['/furuta/friction_estimate'] == 63 * ms and dog.check.own_stalls == 1
+    dog.disarm()
+    assert dog.missing(70 * ms, 1e-3, 10) == []

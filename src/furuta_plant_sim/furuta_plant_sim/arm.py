@@ -181,6 +181,10 @@ class ArmPlant:
         """(φ, φ̇, θ = 0, θ̇ = 0)."""
         return np.array([self._y[0], self._y[1], 0.0, 0.0])
 
+    def reset_state(self, x0: tuple[float, ...]) -> None:
+        """Back to (φ, φ̇) = ``x0[:2]`` with the friction state at zero, as built; the time runs on."""
+        self._y[:4] = (float(x0[0]), float(x0[1]), 0.0, 0.0)
+
     def arm_friction(self) -> float:
         """M_F now [Nm]."""
         return float(_arm_friction(self._y, self._pv, self._ev))

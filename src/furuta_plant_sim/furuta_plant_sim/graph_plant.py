@@ -4,7 +4,9 @@
 detached), the command it was last given and the period's accounting:
 
 * a command is held over the period, clamped to ±u_max/k_u; one older than
-  ``watchdog_periods`` periods, or not finite, is replaced by zero;
+  ``watchdog_periods`` periods, or not finite, is replaced by zero (counted, and reported as a
+  fault while it lasts);
+* :meth:`GraphPlant.reset` puts the plant back to its initial state (simulation only);
 * the drive's effects (``effects.actuator_delay`` [periods], ``actuator_lag``,
   ``motor_gain_error``) act on the held command, as the fast runner's; the torque reported as
   applied is the command the drive was given, which is all a bridge knows;
@@ -75,7 +77,8 @@ class GraphPlant:
         self.latencies = LatencyHistogram()
         self.tick_intervals = LatencyHistogram()
         self._last_tick: float | None = None
-        self.periods = self.missed = self.stale_commands = 0
+        self.periods = self.missed = self.stale_commands = self.zeroed_periods = self.resets = 0
+        self._watchdog_periods: int | None = None
         self._started = time.monotonic()
 
     @property
@@ -117,9 +120,36 @@ class GraphPlant:
         """The torque of this period [Nm]: the held command, zeroed when stale or not finite."""
         torque, _ = self.command
         self.command_age += 1
-        if self.command_age > watchdog_periods or not math.isfinite(torque):
+        self._watchdog_periods = watchdog_periods
+        if self.commands_stopped:
+            self.zeroed_periods += 1
+        if self.commands_stopped or not math.isfinite(torque):
             torque = 0.0  # commands stopped (or are garbage): the plant sees no torque
         return max(-self.limit, min(self.limit, torque))
+
+    @property
+    def commands_stopped(self) -> bool:
+        """True while the loop has run and no command came for more than ``watchdog_periods``."""
+        return (self.loop_closed and self._watchdog_periods is not None
+                and self.command_age > self._watchdog_periods)
+
+    def faults(self) -> list[str]:
+        """What /furuta/status reports as an error now."""
+        return [f'no command for {self.command_age} periods (watchdog {self._watchdog_periods}): '
+                'torque zero'] if self.commands_stopped else []
+
+    def reset(self, initial_state: tuple[float, ...]) -> None:
+        """Back to ``initial_state`` (simulation only), the drive at rest, no command held.
+
+        The loop is open again until the next command: in real time the plant holds the
+        state and republishes it, as at start. Simulated time runs on (a lockstep clock never
+        goes back); the accounting is kept.
+        """
+        self.plant.reset_state(tuple(initial_state))
+        self._delay_line.extend([0.0] * self._delay_line.maxlen)
+        self._lagged = 0.0
+        self.command, self.command_age = (0.0, -1), 0
+        self.resets += 1
 
     def stamp_ns(self, clock_ns: int) -> int:
         """The stamp of the state now: simulated time in lockstep, else the node clock ``clock_ns``."""
@@ -140,6 +170,7 @@ class GraphPlant:
         """Missed-period share, latency percentiles [ms], steps per second."""
         elapsed = time.monotonic() - self._started
         return {'periods': self.periods, 'missed': self.missed, 'stale_commands': self.stale_commands,
+                'zeroed_periods': self.zeroed_periods, 'resets': self.resets,
                 'missed_percent': 100.0 * self.missed / max(1, self.periods),
                 'latency_p50_ms': 1e3 * self.latencies.percentile(50),
                 'latency_p99_ms': 1e3 * self.latencies.percentile(99),

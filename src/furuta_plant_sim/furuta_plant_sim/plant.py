@@ -198,6 +198,11 @@ class FurutaPlant:
         """Mechanical state (φ, φ̇, θ, θ̇)."""
         return self.y[:4].copy()
 
+    def reset_state(self, x0: tuple[float, ...]) -> None:
+        """Back to ``x0`` with the friction state at zero, as built; the time ``t`` runs on."""
+        self.y[:] = 0.0
+        self.y[:4] = x0
+
     def arm_friction(self) -> float:
         """Friction torque in the arm joint now [Nm]."""
         return kernels.arm_friction(self.y, self.t, self._fv, self._ev)

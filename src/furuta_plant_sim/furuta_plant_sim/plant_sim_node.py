@@ -12,11 +12,13 @@ older than ``watchdog_periods`` periods is replaced by zero); publishes /furuta/
   state and republishes it, so the pendulum does not fall while the graph discovers itself. A
   period whose command had not arrived by the next tick is counted missed; the state->command
   latency is measured per stamp, and the tick interval (the timer's own jitter: a late tick
-  followed by an early one misses even a prompt command) is recorded too.
+  followed by an early one misses even a prompt command) is recorded too. A command older than
+  ``watchdog_periods`` is zeroed and reported as an error on /furuta/status at once.
 * ``lockstep``: publishes /clock and advances one period only once the command carrying the
   current state's stamp has arrived; the other nodes run with use_sim_time.
 
-The plant, the held command and the accounting are
+``~/reset`` (std_srvs/Trigger) puts the plant back to ``initial_state``, to restart a loop
+whose pendulum fell. The plant, the held command and the accounting are
 :class:`~furuta_plant_sim.graph_plant.GraphPlant`'s. Statistics (missed periods, latency
 p50/p99, tick interval p1/p99, steps per second) go to /furuta/status.
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
@@ -72,6 +75,7 @@ class PlantSimNode(Node):
         self._status = StatusPublisher(self, 'plant_sim', 'furuta_sim')
         subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
         self.create_timer(1.0, self._publish_status)
+        self.create_service(Trigger, '~/reset', self._on_reset)
         if self.lockstep:
             self.create_timer(0.2, self._republish_if_idle)  # the first states may be lost
         else:
@@ -111,7 +115,10 @@ class PlantSimNode(Node):
         self._advance()
 
     def _advance(self) -> None:
+        stopped = self.core.commands_stopped
         torque = self.core.applied_torque(self.settings.current['watchdog_periods'])
+        if self.core.commands_stopped and not stopped:
+            self._publish_status()  # at once, not at the next 1 Hz status
         self._applied_pub.publish(self.core.state_ns, torque)
         self.core.advance(torque, self._clock_ns())
         self._publish_state()
@@ -122,7 +129,15 @@ class PlantSimNode(Node):
 
     def _publish_status(self) -> None:
         values = {**self.statistics(), 'theta': self.plant.state[2]}
-        self._status.publish([], {k: f'{v:.6g}' for k, v in values.items()}, ok_message='running')
+        self._status.publish(self.core.faults(), {k: f'{v:.6g}' for k, v in values.items()},
+                             ok_message='running')
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        x0 = tuple(self.settings.current['initial_state'])
+        self.core.reset(x0)
+        self._publish_state()
+        response.success, response.message = True, f'reset to (φ, φ̇, θ, θ̇) = {x0}; the loop is open'
+        return response
 
 
 def main(args: list[str] | None = None) -> None:

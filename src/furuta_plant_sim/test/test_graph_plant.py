@@ -80,3 +80,34 @@ def test_a_command_older_than_the_held_one_is_not_applied() -> None:
     core.on_command(5, 0.01)
     assert not core.on_command(3, -0.02)
     assert core.command == (0.01, 5) and core.statistics()['stale_commands'] == 1
+
+
+def test_stopped_commands_are_counted_and_reported_until_a_command_comes() -> None:
+    """Past the watchdog: zero torque, each such period counted, a fault naming it; a command ends it."""
+    core = GraphPlant(build_settings({**VALUES, 'clock_mode': 'realtime'}))
+    assert core.faults() == [] and not core.commands_stopped  # before the loop closes: nothing
+    core.on_command(0, 0.01)
+    torques = [core.applied_torque(3) for _ in range(5)]
+    assert torques == [0.01, 0.01, 0.01, 0.0, 0.0] and core.zeroed_periods == 2
+    (fault,) = core.faults()
+    assert fault == 'no command for 5 periods (watchdog 3): torque zero'
+    core.on_command(0, 0.02)
+    assert core.applied_torque(3) == 0.02 and core.faults() == [] and core.zeroed_periods == 2
+    assert core.statistics()['zeroed_periods'] == 2
+
+
+@pytest.mark.parametrize('pendulum', ['attached', 'detached'])
+def test_reset_puts_the_plant_back_and_opens_the_loop_with_time_running_on(pendulum: str) -> None:
+    """After a fall: the initial state, no command held, the drive at rest; the clock keeps going."""
+    core = GraphPlant(build_settings({**VALUES, 'pendulum': pendulum}))
+    core.on_command(0, 0.05)
+    for _ in range(300):
+        core.advance(core.applied_torque(1000), clock_ns=0)
+    moved = core.plant.state
+    assert abs(moved[0]) > 1e-3
+    core.reset((0.0, 0.0, 0.1, 0.0))
+    expected = [0.0, 0.0, 0.1, 0.0] if pendulum == 'attached' else [0.0, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(core.plant.state, expected)
+    assert not core.loop_closed and core.resets == 1 and core.applied_torque(1000) == 0.0
+    np.testing.assert_allclose(core.plant.t, 0.3)
+    assert core.state_ns == 300_000_000  # lockstep stamps do not go back
