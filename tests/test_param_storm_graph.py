@@ -48,6 +48,6 @@ def test_a_storm_of_parameter_sets_is_answered_and_the_loop_holds(ros_env: dict[
     assert judge.failures == [], judge.failures[:10]
     assert judge.answers == {'accepted': len(plan) - bad, 'refused': bad}
     # two model calls within one stall of the loop are seen as one switch: 248-330 seen of 320
-    assert judge.switches >= 150 and judge.unseen_switches == 0, logs  # lockstep: nothing lost
+    assert judge.switches >= 150 and judge.unseen_switches == 0, logs  # depth 1000: nothing lost
     assert judge.states_seen > 1000 and judge.largest_theta < 0.2, logs
     assert 'Traceback' not in logs, logs

@@ -242,17 +242,18 @@ class StormJudge:
     def on_estimate(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
         """A friction estimate; the first of a new model is held to :func:`switch_bound_nm`.
 
-        Only where this one and the one before answer consecutive states seen here: a switch
-        whose first estimate (or the last of the old model) did not reach the judge is counted
-        in ``unseen_switches``, not judged (an observer's z moves on from the handover at rest).
+        Only where no state seen here lies between this one and the one before: a switch whose
+        first estimate (or the last of the old model) did not reach the judge is counted in
+        ``unseen_switches``, not judged (an observer's z moves on from the handover at rest).
         """
         self.estimates_seen += 1
         last, self._last = self._last, (model, torque, z, ns)
         if last is None or last[0] == model:
             return
         old_model, old_torque, old_z, old_ns = last
-        # (the same stamp twice: lockstep plant_sim resends a state the loop left unanswered)
-        if old_ns != ns and max((k for k in self._states if k < ns), default=None) != old_ns:
+        # a state seen between the two whose estimate did not come here: the switch is not seen
+        # whole (states may also arrive after their estimates: those cannot be told)
+        if any(old_ns < k < ns for k in self._states):
             self.unseen_switches += 1
             return
         self.switches += 1
