@@ -32,7 +32,7 @@ plan, nothing waits for more than that. With ``latest`` a late reference leaves 
 one in force (:class:`~furuta_ros_support.references_by_stamp.ReferencesByStamp`). The count of
 references received goes out on the controller's status: the bench opens no window before it is
 above zero, since a reference published before the controller's subscription matched is lost
-(then the controller tracks zero through the window's start, as it did in 1 of 3 lockstep runs).
+(then the controller would track zero through the window's start).
 """
 
 from __future__ import annotations
