@@ -112,9 +112,10 @@ def wait_for_loop(node) -> dict[str, float]:
 
 
 def stop_graph(procs: list[subprocess.Popen]) -> None:
-    """SIGINT every process group, SIGKILL what has not ended 10 s later."""
+    """SIGINT every process group still running, SIGKILL what has not ended 10 s later."""
     for p in procs:
-        os.killpg(p.pid, signal.SIGINT)
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
     for p in procs:
         try:
             p.wait(timeout=10)

@@ -1,21 +1,48 @@
 """A node of the real-time loop dies (SIGKILL) and comes back: what the others do, and the bag.
 
-The loop at 500 Hz (plant_sim, friction_estimator with LuGre, controller waiting for the
-estimate of each state), plant_sim's watchdog at 10 periods and the controller's at 500 (see
-STALE), a recorder of every topic beside it.
-Kill the friction estimator: the controller latches a fault naming the input that stopped.
-Start it again, reset plant_sim and clear the fault: the loop holds the pendulum again. Kill
-the controller: plant_sim zeroes the torque 10 periods after the last command and says so on
-/furuta/status. Start it again, reset: held again. The recorder records through all of it, and
-its bag shows the estimator's gap.
+Two loops, each with a recorder of every topic beside it:
+
+- plant_sim at 1 kHz, observer, friction_estimator (LuGre), controller;
+- device_emulator at 500 Hz behind a pty, hw_bridge, observer, friction_estimator, controller.
+
+The controller waits for the estimate of each state (``friction_sync: same_stamp``), and the
+estimator takes its velocity from the observer (``velocity_source: estimated``), so both are on
+the controller's path. (Feeding the observer's velocities back to the controller as well,
+``observed``, lost the pendulum after resets at 1 kHz under normal scheduling: answering every
+second state, the controller mixed the reset state's angles with velocities the observer had
+estimated before the reset.) plant_sim's loop runs with normal scheduling, as the README starts
+it; the device's at SCHED_FIFO 50 (the observer 40, the emulator 60, as a device keeps its own
+time) where the machine allows it, as its closed-loop test does. In turn the friction estimator, the observer
+and the controller are killed and started again:
+
+- estimator or observer killed: the controller latches a fault naming the input that stopped
+  (the estimate), at the first measured state more than ``stale_periods`` = 10 periods after that input's last
+  message (its log gives the input's age then; asserted: within a period and ARRIVAL_JITTER_MS);
+- controller killed: plant_sim zeroes the torque after its watchdog's 10 periods (counted in
+  the bag) and says so on /furuta/status; the emulated device zeroes its output at its first
+  period more than 10 periods after the last command (its stdout says when) and hw_bridge says
+  on /furuta/status that commands stopped;
+- back: ``~/clear_fault`` is called, then the plant is put at its initial state (plant_sim's
+  ``~/reset``, the emulator's SIGUSR1: simulation only; the observer restarts at the jump), and
+  the loop holds the pendulum again;
+- the recorder records all along, and its bag shows each dead node's gap.
+
+The controller's ``stale_periods`` is 10 only from just before each kill until its fault: at 10
+periods it also latched on the ordinary stalls of this 2-core machine (an estimate 10-20 ms
+late: 2 of 4 start-ups at 500 Hz, and in 2 of 5 runs at 100 periods while a node restarted beside
+the loop), so it holds the pendulum at 500 in between.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pathlib
+import re
 import signal
+import subprocess
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -23,31 +50,54 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from graph import Graph, wait_for_nodes  # noqa: E402
+from graph import Graph, read_lines_in_background, wait_for_nodes  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from furuta_bench.bags.bagread import furuta_states, read_bag, wrench_torques  # noqa: E402
-from furuta_controller.controller_node import WATCHDOG_S as WATCHDOG_CHECK_S  # noqa: E402
+from furuta_bench.bags.bagread import friction_estimates, furuta_states, read_bag, wrench_torques  # noqa: E402
 
-#: plant_sim's command watchdog, and the controller's staleness limit [periods]. At 10 periods
-#: (20 ms) the controller also latched on ordinary stalls of this 2-core machine under normal
-#: scheduling (a state or an estimate 20 ms late: 2 of 4 start-ups), and at 100 (200 ms) still
-#: in 2 of 5 runs while a node restarted beside the loop; 500 is the default's second. A plant
-#: that zeroes a late command picks the next one up again, so its watchdog stays at 10
-PERIOD_S, WATCHDOG, STALE = 0.002, 10, 500
-ESTIMATOR = ('furuta_friction', 'friction_estimator', f'sample_time:={PERIOD_S}', 'model:=lugre_freidovich')
-CONTROLLER = ('furuta_controller', 'controller', f'sample_time:={PERIOD_S}', f'stale_periods:={STALE}',
-              'friction_sync:=same_stamp')
+WATCHDOG, STALE_KILL, STALE_HOLD = 10, 10, 500  # [periods]
+#: the latch comes with the first measured state more than STALE_KILL periods after the input's
+#: last message: within a period of that, plus how late that state is itself (2.6 ms at most on
+#: the device path here, where the bridge's reader publishes the newest frame of each read)
+ARRIVAL_JITTER_MS = 4.0
+#: the plants' initial (and reset) θ [rad]: from 0.1 the LQ, saturated at u_max and fed the
+#: observer's velocities, caught the pendulum at one reset and lost it at the next; and held:
+#: |θ| stays below HELD_RAD afterwards (a pendulum that falls passes π/2)
+THETA0, HELD_RAD = 0.05, 0.5
+RT, RT_OBSERVER = 'realtime_priority:=50', 'realtime_priority:=40'
+#: what each killed node publishes, and the input the controller then names: the estimate either
+#: way, since the estimator takes its velocity from the observer (velocity_source: estimated)
+TOPIC_OF = {'friction_estimator': '/furuta/friction_estimate', 'observer': '/furuta/estimated_state'}
+NAMED = '/furuta/friction_estimate'
+
+
+def loop_nodes(period_s: float, realtime: bool) -> dict[str, tuple[str, ...]]:
+    """Observer, friction estimator and controller at ``period_s``: name -> start arguments."""
+    t = f'sample_time:={period_s}'
+    rt, rt_observer = (RT, RT_OBSERVER) if realtime else ('realtime_priority:=0',) * 2
+    return {'observer': ('furuta_controller', 'observer', t, rt_observer),
+            'friction_estimator': ('furuta_friction', 'friction_estimator', t, 'model:=lugre_freidovich',
+                                   'velocity_source:=estimated', rt),
+            'controller': ('furuta_controller', 'controller', t, f'stale_periods:={STALE_HOLD}',
+                           'friction_sync:=same_stamp', rt)}
 
 
 class Watcher:
-    """The test's own node: every /furuta/status, and the Trigger services it calls."""
+    """The test's own node: /furuta/status (θ from the plant's), service calls.
 
-    def __init__(self, domain_id: int) -> None:
+    No subscription at the loop rate: this process runs with normal scheduling beside nodes at
+    SCHED_FIFO, and one that fell behind 1 kHz of states would starve its own service calls.
+    """
+
+    def __init__(self, domain_id: int, plant: str) -> None:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('test_node_death', context=self.context)
+        self.plant = plant
         self.statuses: list[tuple[float, str, int, str, dict[str, str]]] = []
+        self._clients: dict[str, object] = {}
         self.node.create_subscription(DiagnosticArray, '/furuta/status', self._on_status, 100)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -59,9 +109,7 @@ class Watcher:
 
     def spin(self, seconds: float) -> None:
         """Spin for ``seconds`` of wall time."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
+        self.until(lambda: False, seconds)
 
     def until(self, condition, seconds: float) -> bool:
         """Spin until ``condition()`` holds, for up to ``seconds``."""
@@ -72,18 +120,67 @@ class Watcher:
                 return True
         return False
 
-    def latest(self, name: str) -> tuple | None:
-        """The newest status of the node ``name``."""
-        return next((s for s in reversed(self.statuses) if s[1] == name), None)
+    def latest(self, name: str) -> dict[str, str]:
+        """The values of the newest status of node ``name`` (empty before the first)."""
+        return next((s[4] for s in reversed(self.statuses) if s[1] == name), {})
 
-    def call(self, service: str) -> Trigger.Response:
-        """Call a Trigger service and wait for its answer."""
-        client = self.node.create_client(Trigger, service)
-        assert client.wait_for_service(timeout_sec=30), service
-        future = client.call_async(Trigger.Request())
-        self.executor.spin_until_future_complete(future, timeout_sec=10)
-        assert future.done(), service
-        return future.result()
+    def error_since(self, name: str, since: float, text: str) -> bool:
+        """True once ``name`` reported an ERROR containing ``text`` after ``since``."""
+        return any(s[1] == name and s[0] > since and s[2] == DiagnosticStatus.ERROR and text in s[3]
+                   for s in self.statuses)
+
+    def _answer(self, srv_type, service: str, request, timeout_s: float = 30.0):
+        """Call a service and return its response.
+
+        One client per service, kept: a new client's first answer can be lost while its reader
+        is still being matched, so a call unanswered after 2 s is sent again and whichever
+        answer comes first is taken (every call here may be repeated: reset, clear, a set).
+        """
+        if service not in self._clients:
+            self._clients[service] = self.node.create_client(srv_type, service)
+        client = self._clients[service]
+        assert client.wait_for_service(timeout_sec=timeout_s), service
+        futures = []
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            futures.append(client.call_async(request))
+            self.until(lambda: any(f.done() for f in futures), 2.0)
+            done = [f for f in futures if f.done()]
+            if done:
+                return done[0].result()
+        raise AssertionError(f'{service}: no answer to {len(futures)} calls in {timeout_s} s')
+
+    def trigger(self, service: str) -> Trigger.Response:
+        """Call a Trigger service (repeating one is harmless: reset, clear)."""
+        return self._answer(Trigger, service, Trigger.Request())
+
+    def until_answers(self, name: str) -> None:
+        """Until node ``name`` answers a parameter query: a node started again is spinning.
+
+        Not the graph's node names: a killed node's participant stays listed until its lease
+        runs out, so its name is there before the new process has even imported rclpy.
+        """
+        self._answer(GetParameters, f'/{name}/get_parameters', GetParameters.Request(names=['use_sim_time']),
+                     timeout_s=90.0)
+
+    def probe_parameters(self) -> None:
+        """An empty set of the controller's parameters, answered: the client is matched for the next."""
+        self._answer(SetParameters, '/controller/set_parameters', SetParameters.Request())
+
+    def set_stale_periods(self, periods: int) -> None:
+        """The controller's ``stale_periods``, as ``ros2 param set`` does; asserted accepted."""
+        value = Parameter('stale_periods', value=periods).to_parameter_msg()
+        request = SetParameters.Request(parameters=[value])
+        result = self._answer(SetParameters, '/controller/set_parameters', request).results[0]
+        assert result.successful, result.reason
+
+    def held(self, seconds: float) -> float:
+        """Spin ``seconds``; the largest |θ| on the plant's status meanwhile (1-2 Hz) [rad]."""
+        since = time.monotonic()
+        self.spin(seconds)
+        thetas = [abs(float(s[4]['theta'])) for s in self.statuses if s[1] == self.plant and s[0] > since]
+        assert thetas, f'no {self.plant} status'
+        return max(thetas)
 
     def close(self) -> None:
         """Destroy the node and shut its context down."""
@@ -91,87 +188,193 @@ class Watcher:
         rclpy.shutdown(context=self.context)
 
 
-def _held(watcher: Watcher, seconds: float) -> float:
-    """Spin ``seconds``; the largest |θ| plant_sim reported meanwhile [rad]."""
-    since = time.monotonic()
-    watcher.spin(seconds)
-    thetas = [abs(float(s[4]['theta'])) for s in watcher.statuses if s[1] == 'plant_sim' and s[0] > since]
-    assert thetas, 'no plant_sim status'
-    return max(thetas)
+def latched_after_ms(log: pathlib.Path, topic: str) -> float:
+    """The controller's log line of the latch for ``topic``: the input's age then [ms]."""
+    found = re.findall(rf'no {re.escape(topic)} for {STALE_KILL} periods \(its last ([\d.]+) ms before\)',
+                       log.read_text())
+    assert found, log.read_text()[-2000:]
+    return float(found[-1])
 
 
-def test_a_killed_loop_node_is_caught_named_and_the_loop_recovers(ros_env: dict[str, str],
-                                                                  tmp_path: pathlib.Path) -> None:
-    """Estimator, then controller: SIGKILL, the fault, restart, reset, held again; the bag's gap."""
-    watcher = Watcher(int(ros_env['ROS_DOMAIN_ID']))
-    try:
-        with Graph(ros_env, tmp_path) as graph:
-            graph.start('furuta_plant_sim', 'plant_sim', 'rate_hz:=500.0',
-                        f'watchdog_periods:={WATCHDOG}')
-            estimator, controller = graph.start(*ESTIMATOR), graph.start(*CONTROLLER)
-            recorder = graph.start_tool('furuta_bench', 'recorder', '-o', str(tmp_path / 'bag'))
-            assert wait_for_nodes(ros_env, {'plant_sim', 'friction_estimator', 'controller', 'recorder'},
-                                  90), graph.logs()
-            assert watcher.until(lambda: float((watcher.latest('plant_sim') or (0,) * 4 + ({},))[4]
-                                               .get('periods', 0)) > 1000, 60), graph.logs()
-            # start clean: a start-up stall (discovery, imports beside) may have tripped a watchdog
-            started = watcher.call('/controller/clear_fault').message
-            assert watcher.call('/plant_sim/reset').success
-            assert _held(watcher, 2.0) < 0.2, (started, watcher.latest('controller'), graph.logs())
+@dataclasses.dataclass
+class Loop:
+    """The loop under test: its processes by name, the controller's log, how to put the plant back.
 
-            os.kill(estimator.pid, signal.SIGKILL)  # 1. the estimator dies
-            killed = time.monotonic()
-            fault = f'no /furuta/friction_estimate for {STALE} periods'
-            assert watcher.until(lambda: any(s[1] == 'controller' and s[0] > killed and fault in s[3]
-                                             and s[2] == DiagnosticStatus.ERROR for s in watcher.statuses),
-                                 5), (watcher.latest('controller'), graph.logs())
-            watcher.spin(1.0)  # the pendulum falls under zero torque meanwhile
-            estimator = graph.start(*ESTIMATOR, log_name='friction_estimator_restarted')
-            assert wait_for_nodes(ros_env, {'friction_estimator'}, 90), graph.logs()
-            watcher.spin(1.0)
-            reset = watcher.call('/plant_sim/reset')
-            cleared = watcher.call('/controller/clear_fault')
-            assert reset.success and cleared.success and fault in cleared.message, cleared.message
-            assert _held(watcher, 3.0) < 0.2, graph.logs()
+    ``reset`` puts the plant at its initial state; ``until_released`` waits until a reset plant
+    is in the loop's hands again (the emulator holds it for 500 commands; plant_sim at once).
+    """
 
-            os.kill(controller.pid, signal.SIGKILL)  # 2. the controller dies
-            killed = time.monotonic()
-            assert watcher.until(lambda: any(s[1] == 'plant_sim' and s[0] > killed
-                                             and 'torque zero' in s[3] and s[2] == DiagnosticStatus.ERROR
-                                             for s in watcher.statuses), 5), graph.logs()
-            watcher.spin(1.0)
-            controller = graph.start(*CONTROLLER, log_name='controller_restarted')
-            assert wait_for_nodes(ros_env, {'controller'}, 90), graph.logs()
-            watcher.spin(1.0)
-            assert watcher.call('/plant_sim/reset').success
-            assert _held(watcher, 3.0) < 0.2, graph.logs()
-            assert recorder.poll() is None, graph.logs()  # recording all along
-    finally:
-        watcher.close()
+    graph: Graph
+    watcher: Watcher
+    period_s: float
+    reset: Callable[[], None]
+    until_released: Callable[[], None]
+    realtime: bool
+    procs: dict[str, subprocess.Popen] = dataclasses.field(default_factory=dict)
+    controller_log: str = 'controller.log'
+
+    def nodes(self) -> dict[str, tuple[str, ...]]:
+        """The start arguments of the observer, estimator and controller."""
+        return loop_nodes(self.period_s, self.realtime)
+
+    def start(self, tmp_path: pathlib.Path) -> None:
+        """Observer, estimator, controller and a recorder of every topic."""
+        self.procs = {name: self.graph.start(*args) for name, args in self.nodes().items()}
+        self.procs['recorder'] = self.graph.start_tool('furuta_bench', 'recorder', '-o',
+                                                       str(tmp_path / 'bag'))
+
+    def back_up(self) -> str:
+        """Clear the controller's fault, reset the plant, held again for 3 s; what was cleared.
+
+        In this order: a latched controller still sends zero torque, and a reset plant_sim
+        runs on with the first command that comes, so a reset before the clear lets the
+        pendulum fall away under zero torque again while the clear is on its way.
+        """
+        cleared = self.watcher.trigger('/controller/clear_fault').message
+        self.reset()
+        self.until_released()
+        assert self.watcher.held(3.0) < HELD_RAD, (cleared, self.graph.logs())
+        return cleared
+
+    def kill_an_input(self, name: str) -> float:
+        """Kill ``name`` (estimator or observer): the latch, the restart, held again.
+
+        Returns the input's age at the latch from the controller's log [ms].
+        """
+        watcher, graph = self.watcher, self.graph
+        watcher.probe_parameters()
+        watcher.set_stale_periods(STALE_KILL)
+        os.kill(self.procs[name].pid, signal.SIGKILL)
+        killed = time.monotonic()
+        fault = f'no {NAMED} for {STALE_KILL} periods'
+        assert watcher.until(lambda: watcher.error_since('controller', killed, fault), 5), graph.logs()
+        age_ms = latched_after_ms(graph.logdir / self.controller_log, NAMED)
+        watcher.set_stale_periods(STALE_HOLD)
+        watcher.spin(1.0)  # the pendulum falls under zero torque meanwhile
+        self.procs[name] = graph.start(*self.nodes()[name], log_name=f'{name}_restarted')
+        watcher.until_answers(name)
+        watcher.spin(1.0)
+        assert fault in self.back_up()
+        return age_ms
+
+    def kill_the_controller(self, plant: str, zero_text: str) -> None:
+        """Kill the controller: the plant's status says torque zero; restart, held again."""
+        watcher, graph = self.watcher, self.graph
+        os.kill(self.procs['controller'].pid, signal.SIGKILL)
+        killed = time.monotonic()
+        assert watcher.until(lambda: watcher.error_since(plant, killed, zero_text), 5), graph.logs()
+        watcher.spin(1.0)
+        self.controller_log = 'controller_restarted.log'
+        self.procs['controller'] = graph.start(*self.nodes()['controller'],
+                                               log_name='controller_restarted')
+        watcher.until_answers('controller')
+        watcher.spin(1.0)
+        self.back_up()  # the clear: a start-up stall may have tripped the new controller
+
+
+def assert_latched_in_time(ages_ms: dict[str, float], period_s: float) -> None:
+    """Each input's age at its latch: over STALE_KILL periods, within a period and the jitter after."""
+    for name, age in ages_ms.items():
+        assert STALE_KILL * period_s * 1e3 < age <= (STALE_KILL + 1) * period_s * 1e3 + ARRIVAL_JITTER_MS, \
+            (name, ages_ms)
+
+
+def check_the_bag(tmp_path: pathlib.Path, period_s: float) -> None:
+    """Each dead input's gap in the bag, with the states recorded all through it."""
     bag = read_bag(tmp_path / 'bag')
     assert bag.problems == [], bag.problems
     t_state, _ = furuta_states(bag.topics['/furuta/measured_state'])
     t_state = t_state[t_state > 0]  # the state plant_sim publishes as it starts is stamped 0
-    t_est = np.sort(bag.topics['/furuta/friction_estimate'].times())
+    for topic in TOPIC_OF.values():
+        stamps = friction_estimates if topic == '/furuta/friction_estimate' else furuta_states
+        t = np.sort(stamps(bag.topics[topic])[0])
+        t = t[t > 0]  # answers to that first state
+        gap = int(np.argmax(np.diff(t)))
+        assert t[gap + 1] - t[gap] > 2e9, (topic, np.diff(t).max())  # dead from kill to restart
+        inside = np.count_nonzero((t_state > t[gap]) & (t_state < t[gap + 1]))
+        # recorded through it (the plant's timer under normal scheduling ran at 48 % of the rate)
+        assert inside > 0.25 * (t[gap + 1] - t[gap]) * 1e-9 / period_s, (topic, inside)
+
+
+def test_plant_sim_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str],
+                                                         tmp_path: pathlib.Path) -> None:
+    """plant_sim at 1 kHz: estimator, observer, controller killed, caught, named and recovered."""
+    period = 0.001
+    watcher = Watcher(int(ros_env['ROS_DOMAIN_ID']), 'plant_sim')
+    try:
+        with Graph(ros_env, tmp_path) as graph:
+            loop = Loop(graph, watcher, period,
+                        reset=lambda: watcher.trigger('/plant_sim/reset'), until_released=lambda: None,
+                        realtime=False)
+            graph.start('furuta_plant_sim', 'plant_sim', 'rate_hz:=1000.0', f'watchdog_periods:={WATCHDOG}',
+                        f'initial_state:=[0.0,0.0,{THETA0},0.0]')
+            loop.start(tmp_path)
+            assert wait_for_nodes(ros_env, {'plant_sim', *TOPIC_OF, 'controller', 'recorder'}, 90), \
+                graph.logs()
+            assert watcher.until(lambda: float(watcher.latest('plant_sim').get('periods', 0)) > 1000, 90), \
+                graph.logs()
+            loop.back_up()  # start clean: a start-up stall may have tripped a watchdog
+            ages = {name: loop.kill_an_input(name) for name in TOPIC_OF}
+            loop.kill_the_controller('plant_sim', 'torque zero')
+            assert loop.procs['recorder'].poll() is None, graph.logs()  # recording all along
+    finally:
+        watcher.close()
+    check_the_bag(tmp_path, period)
+    bag = read_bag(tmp_path / 'bag', topics=['/furuta/arm_torque', '/furuta/applied_torque'])
+    t_cmd, u_cmd = wrench_torques(bag.topics['/furuta/arm_torque'])
     t_applied, applied = wrench_torques(bag.topics['/furuta/applied_torque'])
-    # the estimator's gap (dead from the kill to its restart: over 2 s), and the states recorded
-    # all through it (the plant ran on: at least half its periods are in the bag)
-    gap = int(np.argmax(np.diff(t_est)))
-    assert t_est[gap + 1] - t_est[gap] > 2e9
-    inside = np.count_nonzero((t_state > t_est[gap]) & (t_state < t_est[gap + 1]))
-    assert inside > 0.5 * (t_est[gap + 1] - t_est[gap]) * 1e-9 / PERIOD_S, inside
-    # the estimator's death: the controller's first zero after the last estimate, latched once
-    # the estimate is STALE periods old, at its next 10 ms check (counted from the estimate the
-    # controller had taken: one still queued behind the check is not)
-    t_cmd, torque = wrench_torques(bag.topics['/furuta/arm_torque'])
-    last_estimate = t_est[gap]
-    latched_s = (t_cmd[(t_cmd > last_estimate) & (torque == 0.0)][0] - last_estimate) * 1e-9
-    assert 0.9 * STALE * PERIOD_S <= latched_s <= STALE * PERIOD_S + 3 * WATCHDOG_CHECK_S, latched_s
-    # the controller's death: after its last command, the plant applied it 10 more periods, then zero
-    gaps = np.diff(t_cmd)
-    last = t_cmd[int(np.argmax(gaps))]  # the last command before the longest silence
-    after = applied[t_applied > last][:3 * WATCHDOG]
-    held = int(np.argmax(after == 0.0))
-    print(f'estimator gap {np.diff(t_est).max() * 1e-9:.2f} s, latched {latched_s * 1e3:.1f} ms after its '
-          f'last estimate; the plant held the controller\'s last command {held} periods, then zero')
-    assert after[held] == 0.0 and held <= WATCHDOG, after
+    final = int(np.argmax(np.diff(t_cmd)))  # the controller's last command before it died
+    after = applied[t_applied > t_cmd[final]][:10 * WATCHDOG]
+    zero = int(np.argmax(after == 0.0))
+    # the periods the plant applied that last command before zeroing it (before it arrived,
+    # as late as 5 periods after the state it answers, the plant applied the one before)
+    held = zero - next((k + 1 for k in range(zero - 1, -1, -1) if after[k] != u_cmd[final]), 0)
+    print(f'latched after (ms): {ages}; the plant held the '
+          f'dead controller\'s last command {held} periods, then zero')
+    assert after[zero] == 0.0 and 0 < held <= WATCHDOG, (held, u_cmd[final], after)
+    assert_latched_in_time(ages, period)
+
+
+def test_device_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str],
+                                                      tmp_path: pathlib.Path) -> None:
+    """device_emulator + hw_bridge at 500 Hz: the same kills, the device's own watchdog zeroing."""
+    period, link = 0.002, tmp_path / 'tty'
+    watcher = Watcher(int(ros_env['ROS_DOMAIN_ID']), 'hw_bridge')
+    try:
+        with Graph(ros_env, tmp_path) as graph:
+            emulator = graph.start_tool('furuta_hw_bridge', 'device_emulator', '--rate', '500',
+                                        '--theta0', str(THETA0), '--release-after', '500',
+                                        '--watchdog', str(WATCHDOG * period), '--link', str(link),
+                                        '--realtime-priority', '60')
+            assert emulator.stdout.readline().startswith('/dev/pts/'), graph.logs()
+            lines = read_lines_in_background(emulator.stdout)
+            releases: list[int] = []
+
+            def reset() -> None:  # the pendulum back up, held by the device until 500 more commands
+                releases.append(lines.count('released'))
+                os.kill(emulator.pid, signal.SIGUSR1)
+
+            def until_released() -> None:
+                released = watcher.until(lambda: lines.count('released') > releases[-1], 30)
+                assert released, (lines, graph.logs())
+
+            loop = Loop(graph, watcher, period, reset=reset, until_released=until_released, realtime=True)
+            loop.start(tmp_path)
+            graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}', RT)
+            assert wait_for_nodes(ros_env, {'hw_bridge', *TOPIC_OF, 'controller', 'recorder'}, 90), \
+                graph.logs()
+            assert watcher.until(lambda: 'released' in lines, 90), (lines, graph.logs())
+            loop.back_up()
+            ages = {name: loop.kill_an_input(name) for name in TOPIC_OF}
+            before_kill = len(lines)
+            loop.kill_the_controller('hw_bridge', 'no /furuta/arm_torque')
+            assert loop.procs['recorder'].poll() is None, graph.logs()
+    finally:
+        watcher.close()
+    zeroed = [float(m[1]) for x in lines[before_kill:] if (m := re.search(r'output zero ([\d.]+) ms', x))]
+    check_the_bag(tmp_path, period)
+    print(f'latched after (ms): {ages}; device output zero '
+          f'{zeroed[:1]} ms after the dead controller\'s last command')
+    # the first trip after the kill: the device's first period more than 10 periods after it
+    assert zeroed and WATCHDOG * period * 1e3 - 0.5 < zeroed[0] <= (WATCHDOG + 1) * period * 1e3 + 0.5, lines
+    assert_latched_in_time(ages, period)

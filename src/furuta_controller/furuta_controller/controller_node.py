@@ -1,17 +1,15 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
-The per-sample logic is :class:`~furuta_controller.control_loop.StampedControlLoop`'s: per sample
-it waits for the state it feeds back (measured, or the observer's per ``observed``), with
-``use_friction`` the friction estimate of the same stamp (``friction_sync: latest``: the newest)
-and with ``reference_sync: same_stamp`` the reference of that stamp, until the next state comes
-(then that one, with the newest inputs: ``late_samples``); then ``M = controller(x - x_ref) +
-F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
-``drive_lag_s``), clamp to ±u_max/k_u, publish with the state's stamp. Safety: a NaN or infinite
-input, or no fresh input for ``stale_periods`` periods once the loop has run (the measured state,
-the observer's if fed back, the friction estimate if waited for; named in the fault; not judged
-right after a stall of this process: ``own_stalls``), latches a fault: the output is zero (published
-every period) until ``~/clear_fault``; ``~/emergency_stop`` latches a stop the same way. Status
-goes to /furuta/status at 10 Hz: the law's ``phase`` (excite, pump, balance), ``references_received``.
+Per sample (:class:`~furuta_controller.control_loop.StampedControlLoop`) it waits for the state it
+feeds back (measured, or the observer's per ``observed``), with ``use_friction`` the estimate of
+that stamp (``friction_sync: latest``: the newest) and with ``reference_sync: same_stamp`` its
+reference, until the next state comes (then that one: ``late_samples``); then ``M = controller(x
+- x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
+``drive_lag_s``), clamp to ±u_max/k_u, published with the state's stamp. A NaN or infinite input,
+or an input waited for (measured state, observer's if fed back, estimate with same_stamp) silent
+for ``stale_periods`` periods, latches a fault naming it (judged at every measured state and every
+10 ms, not right after this process stalled: ``own_stalls``): zero output until ``~/clear_fault``;
+``~/emergency_stop`` latches a stop alike. /furuta/status at 10 Hz: ``phase``, ``references_received``.
 """
 
 from __future__ import annotations
@@ -31,23 +29,21 @@ from furuta_ros_support.ros_plumbing import (
 )
 
 from .control_loop import StampedControlLoop, build_settings, load_kernels
-from .safety import InputWatchdog
+from .safety import InputWatchdog, latch_stale
 
 SPECS = [
     ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
     ParamSpec('sample_time', 1e-3, 'controller period T [s] (the graph period)', 1e-5, 1.0),
     ParamSpec('Q_diag', [100.0, 1.0, 1 / 0.09, 0.25], 'LQ state weights (Table C.2)'),
     ParamSpec('R', 5000.0, 'LQ input weight (Table C.2)', 1e-9, 1e12),
-    ParamSpec('observed', [False, False, False, False],
-              'per state, use the observer estimate (appendix B.2.3); read at start-up'),
+    ParamSpec('observed', [False] * 4, 'per state, use the observer estimate (B.2.3); read at start-up'),
     ParamSpec('use_friction', True, 'add the friction estimate to the torque'),
     ParamSpec('friction_sync', 'same_stamp', 'same_stamp: wait for the estimate of this state '
               '(exact, as the lockstep runner); latest: use the newest estimate, at most a period '
               'old (one hop less in real time)', choices=('same_stamp', 'latest')),
     ParamSpec('reference_sync', 'latest', 'same_stamp: wait for the reference of this state while '
               'references come (lockstep: exact); latest: the newest', choices=('same_stamp', 'latest')),
-    ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)',
-              0.0, 1e5),
+    ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)', 0.0, 1e5),
     ParamSpec('drive_gain', 1.0, 'the drive gives drive_gain times its command: the command is '
               'divided by it (furuta residual: 1 + gain_error)', 1e-3, 1e3),
     ParamSpec('drive_lag_s', 0.0, 'first-order lag of the drive [s], corrected by a lead '
@@ -55,15 +51,14 @@ SPECS = [
     ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
     ParamSpec('arm_limit', 0.0, 'swing-up: arm travel limit ±arm_limit around the reference for '
               'a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad)', 0.0, 10.0),
-    ParamSpec('stale_periods', 1000, 'periods without a fresh state before the fault (1 s at 1 kHz: '
-              'plant_sim stalled 335 ms on a loaded 2-core machine)', 1, 100000),
+    ParamSpec('stale_periods', 1000, 'periods an input may be missing before the fault', 1, 100000),
     ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
     ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
     REALTIME_PRIORITY,
 ]
 
-#: states received before the staleness watchdog arms, and its check interval [s] (staleness over
-#: stale_periods checked every 10 ms: a timer at the loop rate would compete with the states)
+#: states received before the staleness watchdog arms, and its timer's interval [s] (a timer at the
+#: loop rate would compete with the states; inputs beside the measured state are judged at each)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
 FRICTION_TOPIC = '/furuta/friction_estimate'  # watched when the law waits for it (same_stamp)
 
@@ -97,8 +92,11 @@ class ControllerNode(Node):
         self._publish(self.loop.on_reference(self.settings.current, ns, x))
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float], key: str) -> None:
-        self._inputs.seen(f'/furuta/{key}_state', self._clock_ns())  # fresh, whether or not a command follows
-        self._publish((ns, self.loop.on_state(self.settings.current, ns, x, key)))
+        s, now, name = self.settings.current, self._clock_ns(), f'/furuta/{key}_state'
+        self._inputs.seen(name, now)  # fresh, whether or not a command follows
+        if key == 'measured':  # every period: an input stopping beside it is named at once
+            self._latch_stale(self._inputs.missing_beside(name, now, s.sample_time, s.stale_periods), now)
+        self._publish((ns, self.loop.on_state(s, ns, x, key)))
 
     def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
         self._inputs.seen(FRICTION_TOPIC, self._clock_ns())
@@ -111,14 +109,16 @@ class ControllerNode(Node):
     def _clock_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _watchdog(self) -> None:
+    def _latch_stale(self, names: list[str], now: int) -> None:
         s = self.settings.current
-        now = self._clock_ns()
-        for name in self._inputs.missing(now, s.sample_time, s.stale_periods):
-            reason = f'no {name} for {s.stale_periods} periods'
-            watched = name != FRICTION_TOPIC or (s.use_friction and s.wait_for_friction)
-            if watched and self.latch.trip(reason):
-                self.get_logger().error(f'fault latched, torque zero until ~/clear_fault: {reason}')
+        ignored = () if s.use_friction and s.wait_for_friction else (FRICTION_TOPIC,)
+        for reason in latch_stale(self.latch, self._inputs, names, now, s.stale_periods, ignored):
+            self.get_logger().error(f'fault latched, torque zero until ~/clear_fault: {reason}')
+            self._pub.publish(now, 0.0)
+
+    def _watchdog(self) -> None:
+        s, now = self.settings.current, self._clock_ns()
+        self._latch_stale(self._inputs.missing(now, s.sample_time, s.stale_periods), now)
         if self.latch.active:
             self._pub.publish(now, 0.0)
         self._publish(self.loop.poll(s))  # a sample whose references stopped coming
@@ -131,7 +131,7 @@ class ControllerNode(Node):
 
     def _on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.latch.stop()
-        self._pub.publish(self.get_clock().now().nanoseconds, 0.0)
+        self._pub.publish(self._clock_ns(), 0.0)
         response.success, response.message = True, 'emergency stop latched; torque zero'
         return response
 

@@ -34,6 +34,11 @@ def high_gain_matrix(roots_arm: tuple[float, float] = (-1.0, -1.0),
     return H
 
 
+#: an angle innovation no running observer sees [rad]: after a 0.1 rad initial error (section
+#: 5.1.1) it stays below 0.1; the measured angle jumped (a simulated plant reset, a glitch)
+JUMP_RAD = 1.0
+
+
 class HighGainObserver:
     """``dx̂/dt = f0(x̂, u) + H (y - C x̂)``, integrated by forward Euler at T.
 
@@ -62,6 +67,7 @@ class HighGainObserver:
         self.H = high_gain_matrix() if H is None else np.asarray(H, dtype=float)
         self.x_hat = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
         self._dv = np.array(params.dynamics_vector)
+        self.restarts = 0
 
     def reset(self, x0: np.ndarray) -> None:
         """Set the estimate."""
@@ -76,6 +82,22 @@ class HighGainObserver:
         """Advance x̂ one period with this sample's angles and control torque (no compensation)."""
         high_gain_observer_advance(self.x_hat, float(phi), float(theta), float(control), self.H,
                                    self._dv, self.sample_time)
+
+
+    def restart_on_jump(self, phi: float, theta: float) -> bool:
+        """Restart at the measured angles, velocities zero, when x̂ is off them by over JUMP_RAD.
+
+        Also when x̂ is not finite (NaN stays NaN). In the node graph's loop, a plant reset
+        from θ = -4.5 to 0.1 rad under saturated torques sent the estimate to NaN within
+        30 ms and the controller latched on it. Restarting is what the observer does at start
+        (velocities unknown); True when it did.
+        """
+        x = self.x_hat
+        if np.all(np.isfinite(x)) and abs(phi - x[0]) <= JUMP_RAD and abs(theta - x[2]) <= JUMP_RAD:
+            return False
+        self.x_hat = np.array([phi, 0.0, theta, 0.0])
+        self.restarts += 1
+        return True
 
 
 def load_kernels() -> None:

@@ -85,6 +85,9 @@ class ObserverNode(Node):
                                               x0=(phi, 0.0, theta, 0.0))
         elif self._previous is not None:
             self._observer.update(*self._previous, self._torque - self._friction)
+            if self._observer.restart_on_jump(phi, theta):
+                self.get_logger().warning(f'measured angles jumped to φ = {phi:.3f}, θ = {theta:.3f} rad: '
+                                          f'estimate restarted there ({self._observer.restarts} so far)')
         self._previous = (phi, theta)
         self._pub.publish(ns, self._observer.x_hat)
 

@@ -103,6 +103,9 @@ class InputWatchdog:
     ones for a while). :meth:`missing` names every armed input that has not come for more than
     ``max_periods`` periods, at a check that came on time: one judgement of this process's own
     stall for all of them, so a stalled controller blames none of its inputs.
+    :meth:`missing_beside` judges the same at each message of one input that keeps coming (the
+    measured state, every period), so an input that stops beside it is named at the first such
+    message more than ``max_periods`` periods after its last one, not a timer interval later.
     """
 
     def __init__(self, check_interval_s: float, arm_after: int = 100) -> None:
@@ -111,6 +114,7 @@ class InputWatchdog:
         self._counts: dict[str, int] = {}
         self._last_ns: dict[str, int] = {}
         self.longest_gap_ns: dict[str, int] = {}  # per input, at on-time checks
+        self._arrival_ns: int | None = None  # of the last message missing_beside judged at
 
     def seen(self, name: str, now_ns: int) -> None:
         """A message of input ``name`` at ``now_ns``."""
@@ -122,6 +126,24 @@ class InputWatchdog:
         """Forget every input (after a fault is cleared: each arms again once it runs)."""
         self._counts.clear()
         self._last_ns.clear()
+        self._arrival_ns = None
+
+    def age_ns(self, name: str, now_ns: int) -> int:
+        """Time since the last armed message of ``name`` [ns] (0 when it is not armed)."""
+        return now_ns - self._last_ns.get(name, now_ns)
+
+    def missing_beside(self, name: str, now_ns: int, period_s: float, max_periods: int) -> list[str]:
+        """At a message of input ``name`` (already :meth:`seen`): the other armed inputs stale now.
+
+        None when the message before it that was judged here came more than two periods
+        earlier: this process (or that input) stalled, and the other inputs' messages of the
+        meantime may still wait in the queue behind this one.
+        """
+        previous, self._arrival_ns = self._arrival_ns, now_ns
+        if previous is None or now_ns - previous > 2 * period_s * 1e9:
+            return []
+        return [other for other, last in self._last_ns.items()
+                if other != name and is_stale(last, now_ns, period_s, max_periods)]
 
     def missing(self, now_ns: int, period_s: float, max_periods: int) -> list[str]:
         """Names of the armed inputs stale at this check (none when the check came late)."""
@@ -131,3 +153,15 @@ class InputWatchdog:
             self.longest_gap_ns[name] = max(self.longest_gap_ns.get(name, 0), now_ns - last)
         return [name for name, last in self._last_ns.items()
                 if is_stale(last, now_ns, period_s, max_periods)]
+
+
+def latch_stale(latch: FaultLatch, dog: InputWatchdog, names: Iterable[str], now_ns: int,
+                max_periods: int, ignored: Iterable[str] = ()) -> list[str]:
+    """Latch ``no NAME for N periods`` for each stale input of ``names`` not ``ignored``.
+
+    Returns the reasons newly latched, each with the input's age at ``now_ns``, for the log.
+    """
+    skip = set(ignored)
+    return [f'{reason} (its last {dog.age_ns(name, now_ns) * 1e-6:.1f} ms before)'
+            for name in names if name not in skip
+            and latch.trip(reason := f'no {name} for {max_periods} periods')]

@@ -79,6 +79,22 @@ def test_high_gain_matrix_from_roots_and_eps() -> None:
     np.testing.assert_allclose(H, [[200, 0], [1e4, 0], [0, 200], [0, 1e4]])
 
 
+def test_the_observer_restarts_at_a_measured_jump_instead_of_diverging() -> None:
+    """A plant put back from θ = -4.5 to 0.1 rad: restarted there, finite, then converged."""
+    x = np.array([0.0, 0.0, 0.1, 0.0])
+    obs = HighGainObserver(P, T, x0=np.array([0.3, 50.0, -4.5, 80.0]))
+    assert not obs.restart_on_jump(0.3, -4.4) and obs.restarts == 0  # within JUMP_RAD: no
+    assert obs.restart_on_jump(x[0], x[2]) and obs.restarts == 1
+    np.testing.assert_allclose(obs.estimate, [0.0, 0.0, 0.1, 0.0])
+    for _ in range(2000):
+        obs.update(x[0], x[2], 0.0)
+        x = rk4_step(x, T, 0.0, 0.0, 0.0, P)
+        assert not obs.restart_on_jump(x[0], x[2])
+    assert np.all(np.abs(obs.estimate - x) < 1e-3)
+    obs.x_hat[1] = float('nan')
+    assert obs.restart_on_jump(x[0], x[2]) and np.all(np.isfinite(obs.estimate))
+
+
 def test_high_gain_observer_recovers_velocities() -> None:
     """From φ, θ alone, with -0.1 rad initial θ error (section 5.1.1), the estimate converges."""
     lq = design_lq(P, sample_time=T)

@@ -77,3 +77,37 @@ def test_the_input_watchdog_names_each_input_that_stopped_once_armed() -> None:
     assert dog.longest_gap_ns['/furuta/friction_estimate'] == 63 * ms and dog.check.own_stalls == 1
     dog.disarm()
     assert dog.missing(70 * ms, 1e-3, 10) == []
+
+
+def test_an_input_that_stops_beside_the_state_is_named_at_the_first_state_past_the_limit() -> None:
+    """missing_beside: judged at each state, the estimate named once over max_periods old."""
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=1)
+    state, estimate = '/furuta/measured_state', '/furuta/friction_estimate'
+    for k in range(5):
+        dog.seen(state, k * ms)
+        dog.seen(estimate, k * ms)
+        assert dog.missing_beside(state, k * ms, 1e-3, 10) == []
+    verdicts = []
+    for k in range(5, 20):  # the estimator died after its message at 4 ms
+        dog.seen(state, k * ms)
+        verdicts.append((k, dog.missing_beside(state, k * ms, 1e-3, 10)))
+    assert [k for k, names in verdicts if names] == list(range(15, 20))  # 11 ms > 10 periods
+    assert verdicts[-1][1] == [estimate] and dog.age_ns(estimate, 15 * ms) == 11 * ms
+    assert dog.age_ns('/furuta/estimated_state', 15 * ms) == 0  # never armed
+
+
+def test_no_verdict_beside_a_state_that_came_after_a_stall() -> None:
+    """A state over two periods after the one before (this process stalled): nothing is named."""
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=1)
+    dog.seen('/furuta/measured_state', 0)
+    dog.seen('/furuta/friction_estimate', 0)
+    assert dog.missing_beside('/furuta/measured_state', 0, 1e-3, 10) == []
+    dog.seen('/furuta/measured_state', 50 * ms)  # the estimates of the stall still queued
+    assert dog.missing_beside('/furuta/measured_state', 50 * ms, 1e-3, 10) == []
+    dog.seen('/furuta/measured_state', 51 * ms)
+    assert dog.missing_beside('/furuta/measured_state', 51 * ms, 1e-3, 10) == ['/furuta/friction_estimate']
+    dog.disarm()
+    dog.seen('/furuta/measured_state', 52 * ms)
+    assert dog.missing_beside('/furuta/measured_state', 52 * ms, 1e-3, 10) == []

@@ -67,6 +67,8 @@ class BridgeCore:
         self._last_command_ns: int | None = None
         self._device_flags = 0
         self._watchdog_armed = False
+        self._command_age_ns: int | None = None  # at the last watchdog check
+        self.theta_rad = float('nan')  # of the newest frame, for the status
 
     def fault(self, reason: str) -> None:
         """Latch a fault (kept once) until :meth:`clear`."""
@@ -90,8 +92,8 @@ class BridgeCore:
         frame = sensors[-1]
         self._last_frame_ns = now_ns
         self._device_flags = frame.flags
-        theta = self.theta.select(counts_to_volts(frame.pot_360) * s.pot_360_rad_per_volt,
-                                  counts_to_volts(frame.pot_top) * s.pot_top_rad_per_volt)
+        theta = self.theta_rad = self.theta.select(counts_to_volts(frame.pot_360) * s.pot_360_rad_per_volt,
+                                                   counts_to_volts(frame.pot_top) * s.pot_top_rad_per_volt)
         return (s.encoder_to_phi(frame.encoder),
                 counts_to_volts(frame.vel_arm) * s.arm_velocity_rad_s_per_volt,
                 theta,
@@ -104,7 +106,7 @@ class BridgeCore:
         ``now_ns`` given: a command from the controller, which feeds the command watchdog.
         """
         if now_ns is not None:
-            self._last_command_ns = now_ns
+            self._last_command_ns, self._command_age_ns = now_ns, 0
         counts, volts = s.torque_to_command(torque_nm)
         return CommandFrame(self.seq, counts, FLAG_ENABLE), volts / s.k_u
 
@@ -117,18 +119,31 @@ class BridgeCore:
         return CommandFrame(self.seq, 0, FLAG_ENABLE)
 
     def watchdog(self, now_ns: int) -> bool:
-        """One watchdog check; True when the controller went quiet and zero must be sent."""
+        """One watchdog check; True when the controller went quiet and zero must be sent.
+
+        Not latched: the next command ends it (:attr:`commands_stopped` says which holds now).
+        """
         if not self._watchdog_armed:
             self._watchdog_armed = True
             self._last_frame_ns = now_ns
         if now_ns - self._last_frame_ns > self.watchdog_ns:
             self.fault('no sensor frames')
-        return self._last_command_ns is not None and now_ns - self._last_command_ns > self.watchdog_ns
+        self._command_age_ns = None if self._last_command_ns is None else now_ns - self._last_command_ns
+        return self.commands_stopped
+
+    @property
+    def commands_stopped(self) -> bool:
+        """True from a watchdog check that found no command for ``watchdog_ns`` until the next command."""
+        return (self._command_age_ns is not None and self._command_age_ns > self.watchdog_ns
+                and self._last_command_ns is not None)
 
     def status(self) -> tuple[list[str], dict[str, str]]:
         """Faults (latched and the device's own) and the counters for /furuta/status."""
         faults = self.faults + (['device watchdog tripped'] if
                                 self._device_flags & FLAG_WATCHDOG else [])
+        if self.commands_stopped:
+            faults.append(f'no /furuta/arm_torque for {self._command_age_ns * 1e-6:.0f} ms (watchdog '
+                          f'{self.watchdog_ns * 1e-6:g} ms): torque zero')
         return faults, {'frames_ok': str(self.parser.frames_ok), 'bad_crc': str(self.parser.bad_crc),
-                        'frames_skipped': str(self.frames_skipped),
+                        'frames_skipped': str(self.frames_skipped), 'theta': f'{self.theta_rad:.6g}',
                         'theta_from_top': str(self.theta.using_top).lower()}

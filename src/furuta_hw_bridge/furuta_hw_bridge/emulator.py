@@ -6,7 +6,10 @@ device rate; every period it reads the command frames that arrived, applies the 
 the plant and writes one sensor frame. The bridge opens the pty's other end like a serial port.
 The pendulum is held at its initial state until ``release_after`` commands have arrived, as an
 operator releases the real pendulum once the loop runs (processes that start together on a small
-machine deliver the first commands irregularly).
+machine deliver the first commands irregularly). SIGUSR1 puts the plant back at its initial state
+and holds it there until ``release_after`` more commands came (simulation only: what an operator
+does by hand when the pendulum has fallen); each trip of the watchdog after a release prints a
+line with the time from the last command to the zeroed output.
 
     ros2 run furuta_hw_bridge device_emulator --link /tmp/furuta_tty   # prints the device path
 
@@ -19,6 +22,7 @@ import argparse
 import math
 import os
 import pathlib
+import signal
 import sys
 import time
 import tty
@@ -39,9 +43,12 @@ class DeviceEmulator:
     def __init__(self, fd: int, *, rate_hz: float = 1000.0, watchdog: float = 0.05,
                  x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0), release_after: int = 100,
                  scaling: DeviceScaling | None = None,
-                 on_release: Callable[[], None] | None = None) -> None:
+                 on_release: Callable[[], None] | None = None,
+                 on_trip: Callable[[float], None] | None = None) -> None:
         self.fd = fd
-        self.on_release = on_release
+        self.on_release, self.on_trip = on_release, on_trip
+        self.x0 = tuple(x0)
+        self.reset_requested = False  # set from a signal handler, done at the next period
         self.period = 1.0 / rate_hz
         self.watchdog = watchdog
         self.release_after = release_after
@@ -75,8 +82,15 @@ class DeviceEmulator:
         self.seq += 1
         return frame.encode()
 
+    def reset(self) -> None:
+        """The plant back at its initial state, held until ``release_after`` more commands came."""
+        self.plant.reset_state(self.x0)
+        self.commands_received, self.counts, self.reset_requested = 0, 0, False
+
     def step(self, now: float) -> None:
         """One device period: read commands, apply, advance, report."""
+        if self.reset_requested:
+            self.reset()
         try:
             data = os.read(self.fd, 4096)
         except (BlockingIOError, OSError):
@@ -96,7 +110,10 @@ class DeviceEmulator:
         tripped = now - self.last_command > self.watchdog
         if tripped:
             self.counts, flags = 0, FLAG_WATCHDOG
-            self.watchdog_trips += released and not self._tripped
+            if released and not self._tripped:
+                self.watchdog_trips += 1
+                if self.on_trip:
+                    self.on_trip(now - self.last_command)
         self._tripped = tripped
         if released:
             self.plant.advance(self.scaling.command_to_torque(self.counts), self.period)
@@ -158,7 +175,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f'device_emulator: {report.message()}', file=sys.stderr)
     emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
                               x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
-                              on_release=lambda: print('released', flush=True))
+                              on_release=lambda: print('released', flush=True),
+                              on_trip=lambda s: print(f'watchdog: output zero {s * 1e3:.1f} ms after the '
+                                                      'last command', flush=True))
+    signal.signal(signal.SIGUSR1, lambda *_: setattr(emulator, 'reset_requested', True))
     freeze_startup_objects()
     try:
         emulator.run()

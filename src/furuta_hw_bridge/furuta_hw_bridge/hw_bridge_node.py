@@ -5,8 +5,9 @@ counts, θ potentiometer 360° / top / automatic, analog velocities) and publish
 /furuta/measured_state; turns /furuta/arm_torque into command frames, u = k_u M clamped to
 ±u_max volts, and publishes /furuta/applied_torque (what the clamped voltage asks of the motor).
 Watchdogs on both sides: the device zeroes its output when commands stop; the bridge sends zero
-when /furuta/arm_torque stops for ``watchdog_ms`` and reports a fault on /furuta/status when
-sensor frames stop or the line is lost, latched until ``~/clear_fault``. Frames with a bad CRC
+when /furuta/arm_torque stops for ``watchdog_ms`` (an error on /furuta/status at once, until the
+next command) and reports a fault when sensor frames stop or the line is lost, latched until
+``~/clear_fault``. Frames with a bad CRC
 are counted and dropped; of several frames read at once only the newest is published (the rest
 are counted as skipped), so a backlog cannot turn into a standing delay. Those decisions are
 :class:`~furuta_hw_bridge.bridge.BridgeCore`'s; this node owns the port, its reader thread and
@@ -120,9 +121,11 @@ class HwBridgeNode(Node):
                     self._state_pub.publish(now, x)
 
     def _watchdog(self) -> None:
-        now = self._now()
+        now, stopped = self._now(), self.core.commands_stopped
         if self.core.watchdog(now):
             self._send(0.0, now)  # the controller went quiet: no torque
+            if not stopped:
+                self._publish_status()  # at once, not at the next 2 Hz status
 
     def _publish_status(self) -> None:
         self._status.publish(*self.core.status())

@@ -33,9 +33,26 @@ def test_silence_latches_a_fault_and_quiet_commands_ask_for_zero() -> None:
     core.command(0.01, SCALING, now_ns=10 * MS)
     assert core.watchdog(40 * MS) is False
     assert core.watchdog(61 * MS) is True  # the controller went quiet
-    assert core.status()[0] == ['no sensor frames']
-    assert core.clear() == ['no sensor frames']
-    assert core.status()[0] == []
+    quiet = 'no /furuta/arm_torque for 51 ms (watchdog 50 ms): torque zero'
+    assert core.status()[0] == ['no sensor frames', quiet]
+    assert core.clear() == ['no sensor frames']  # latched; the quiet commands are not
+    assert core.status()[0] == [quiet]
+
+
+def test_commands_that_stop_are_reported_until_the_next_one() -> None:
+    """Quiet beyond the watchdog: the status says torque zero and for how long; a command ends it."""
+    core = BridgeCore('360', 20 * MS)
+    core.watchdog(0)
+    core.newest_state(frame(1, 0, 0), SCALING, 5 * MS)
+    core.command(0.01, SCALING, now_ns=10 * MS)
+    assert core.watchdog(30 * MS) is False and not core.commands_stopped  # 20 ms: not more
+    assert core.watchdog(31 * MS) is True and core.commands_stopped
+    faults, values = core.status()
+    assert faults[-1] == 'no /furuta/arm_torque for 21 ms (watchdog 20 ms): torque zero', faults
+    assert values['theta'] == '0'  # the newest frame's θ, for an operator
+    core.command(0.01, SCALING, now_ns=32 * MS)
+    assert not core.commands_stopped and not any('arm_torque' in f for f in core.status()[0])
+    assert core.watchdog(40 * MS) is False
 
 
 def test_a_command_is_clamped_to_the_socket_voltage() -> None:

@@ -70,8 +70,9 @@ def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
     """The emulated board moves the arm on a command and zeroes the output when commands stop."""
     master, slave = os.openpty()
     tty.setraw(slave)
+    trips = []
     emulator = DeviceEmulator(master, rate_hz=1000, watchdog=0.02, x0=(0.0, 0.0, math.pi, 0.0),
-                              release_after=1)
+                              release_after=1, on_trip=trips.append)
     os.set_blocking(slave, False)
     parser = FrameParser()
     now = time.monotonic()
@@ -84,5 +85,14 @@ def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
         emulator.step(now + k * 1e-3)
     frames = parser.feed(os.read(slave, 65536))
     assert frames[-1].flags & FLAG_WATCHDOG and emulator.counts == 0
+    # the first period more than 20 ms after the last command (at 49 ms) zeroed it, and said so
+    assert len(trips) == 1 and 0.020 <= trips[0] <= 0.021 + 1e-9, trips
+    moved = emulator.plant.state[0]
+    assert moved > 0
+    emulator.reset_requested = True  # SIGUSR1: back to x0, held until release_after commands
+    emulator.step(now + 0.1)
+    assert tuple(emulator.plant.state) == (0.0, 0.0, math.pi, 0.0) and emulator.commands_received == 0
+    emulator.step(now + 0.101)
+    assert tuple(emulator.plant.state) == (0.0, 0.0, math.pi, 0.0)  # held: no command since
     os.close(master)
     os.close(slave)

@@ -6,7 +6,8 @@ detached), the command it was last given and the period's accounting:
 * a command is held over the period, clamped to ±u_max/k_u; one older than
   ``watchdog_periods`` periods, or not finite, is replaced by zero (counted, and reported as a
   fault while it lasts);
-* :meth:`GraphPlant.reset` puts the plant back to its initial state (simulation only);
+* :meth:`GraphPlant.reset` puts the plant back to its initial state (simulation only); a command
+  answering a state from before it (one in flight at the reset) is ignored as stale;
 * the drive's effects (``effects.actuator_delay`` [periods], ``actuator_lag``,
   ``motor_gain_error``) act on the held command, as the fast runner's; the torque reported as
   applied is the command the drive was given, which is all a bridge knows;
@@ -79,6 +80,7 @@ class GraphPlant:
         self._last_tick: float | None = None
         self.periods = self.missed = self.stale_commands = self.zeroed_periods = self.resets = 0
         self._watchdog_periods: int | None = None
+        self._reset_ns = -1  # stamp of the last state before the last reset
         self._started = time.monotonic()
 
     @property
@@ -98,7 +100,8 @@ class GraphPlant:
         sent = self._sent.pop(ns, None)
         if sent is not None:
             self.latencies.record(time.perf_counter() - sent)
-        if ns < self.command[1]:  # answers a state older than the held command's: stale
+        # answers a state older than the held command's, or one from before a reset: stale
+        if ns < self.command[1] or ns <= self._reset_ns:
             self.stale_commands += 1
             return False
         self.command = (torque_nm, ns)
@@ -141,11 +144,14 @@ class GraphPlant:
     def reset(self, initial_state: tuple[float, ...]) -> None:
         """Back to ``initial_state`` (simulation only), the drive at rest, no command held.
 
-        The loop is open again until the next command: in real time the plant holds the
-        state and republishes it, as at start. Simulated time runs on (a lockstep clock never
+        The loop is open again until the next command answering a state stamped after
+        :attr:`state_ns` now (the node stamps the reset state anew): in real time the plant
+        holds the state and republishes it, as at start. Simulated time runs on (a lockstep clock never
         goes back); the accounting is kept.
         """
         self.plant.reset_state(tuple(initial_state))
+        # lockstep: the reset state keeps the stamp (simulated time), so nothing tells them apart
+        self._reset_ns = -1 if self.lockstep else self.state_ns
         self._delay_line.extend([0.0] * self._delay_line.maxlen)
         self._lagged = 0.0
         self.command, self.command_age = (0.0, -1), 0

@@ -135,6 +135,7 @@ class PlantSimNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         x0 = tuple(self.settings.current['initial_state'])
         self.core.reset(x0)
+        self.core.state_ns = self.core.stamp_ns(self._clock_ns())  # lockstep: simulated time runs on
         self._publish_state()
         response.success, response.message = True, f'reset to (φ, φ̇, θ, θ̇) = {x0}; the loop is open'
         return response

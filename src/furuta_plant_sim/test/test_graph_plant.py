@@ -111,3 +111,14 @@ def test_reset_puts_the_plant_back_and_opens_the_loop_with_time_running_on(pendu
     assert not core.loop_closed and core.resets == 1 and core.applied_torque(1000) == 0.0
     np.testing.assert_allclose(core.plant.t, 0.3)
     assert core.state_ns == 300_000_000  # lockstep stamps do not go back
+
+
+def test_a_command_in_flight_at_a_reset_is_ignored() -> None:
+    """One answering a state from before the reset is stale; one answering a later state closes the loop."""
+    core = GraphPlant(build_settings({**VALUES, 'clock_mode': 'realtime'}))
+    core.state_ns = 5_000_000
+    assert core.on_command(5_000_000, 0.05)
+    core.reset((0.0, 0.0, 0.1, 0.0))
+    core.state_ns = 6_000_000  # the reset state, stamped anew
+    assert not core.on_command(5_000_000, -0.9) and not core.loop_closed and core.stale_commands == 1
+    assert core.on_command(6_000_000, 0.01) and core.loop_closed and core.command == (0.01, 6_000_000)
