@@ -208,7 +208,13 @@ def test_hw_bridge_end_to_end_with_the_emulated_device(
         assert clear.wait_for_service(timeout_sec=30)
         future = clear.call_async(Trigger.Request())
         assert spin_until(monitor, future.done, 30) and future.result().success
-        assert spin_until(monitor, lambda: status[-1][0] == DiagnosticStatus.OK, 5), status[-1]
+        # quiet commands are an error until the next command: OK once commands come again
+        assert 'no /furuta/arm_torque' in status[-1][1], status[-1]
+
+        def commanded_and_ok() -> bool:
+            pub.publish(torque_message(0, 0.0))
+            return status[-1][0] == DiagnosticStatus.OK
+        assert spin_until(monitor, commanded_and_ok, 5), status[-1]
         # the device goes away: the bridge keeps running and says so (it used to die on the
         # next write with a traceback)
         os.killpg(emulator.pid, signal.SIGKILL)
