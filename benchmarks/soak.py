@@ -126,6 +126,7 @@ class SoakResult:
     """What a soak measured; each criterion it missed is in ``over_limits`` or ``incomplete``."""
 
     minutes: float
+    rate_hz: float
     windows_planned: int
     windows_scored: int
     windows_with_gaps: int
@@ -144,12 +145,13 @@ class SoakResult:
         return self.over_limits + self.incomplete
 
 
-def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 'same_stamp') -> SoakResult:
-    """Run the soak (module docstring) on DDS ``domain``, its bag and logs under ``workdir``."""
+def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 'same_stamp',
+             rate_hz: float = 1000.0) -> SoakResult:
+    """Run the soak (module docstring) at ``rate_hz`` on DDS ``domain``, its bag under ``workdir``."""
     duration_s, repeats = plan(minutes)
     windows = len(CYCLES) * len(SCHEMES) * repeats
     bag = workdir / 'soak_bag'
-    procs, logdir = bench_graph.start_graph('realtime', 1000.0, domain, sync, 0)
+    procs, logdir = bench_graph.start_graph('realtime', rate_hz, domain, sync, 0)
     names = list(bench_graph.NODES)
     watch = SoakWatch(domain)
     samples: dict[str, list[tuple[float, int]]] = {}
@@ -224,13 +226,13 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
     others = [p for p in problems if GAP_NOTE not in p]
     if len(good) != windows or others:
         incomplete.append(f'{len(good)} of {windows} windows scored; problems: {others[:3]}')
-    return SoakResult(minutes, windows, len(good), len(gaps), rss, missed_first, missed_last, span_s,
+    return SoakResult(minutes, rate_hz, windows, len(good), len(gaps), rss, missed_first, missed_last, span_s,
                       recorded, max(map(abs, watch.theta), default=float('nan')), over_limits, incomplete)
 
 
 def report(r: SoakResult) -> str:
     """The figures, one per line."""
-    lines = [f'soak {r.minutes:g} min: 1 kHz real time, normal scheduling, bench cycling '
+    lines = [f'soak {r.minutes:g} min: {r.rate_hz:g} Hz real time, normal scheduling, bench cycling '
              f'({r.windows_planned} windows), recorder on; {os.cpu_count()} cores']
     for label, (base, peak, growth) in sorted(r.rss.items()):
         lines.append(f'  RSS {label:<22} {base / 1024:7.1f} MiB at {BASELINE_S:.0f} s, largest after '
