@@ -38,6 +38,17 @@ def ros_env() -> Iterator[dict[str, str]]:
     param_daemon.stop(param_daemon.socket_path(env))
 
 
+@pytest.fixture
+def monitor(ros_env: dict[str, str]):
+    """An rclpy node in the test process on the test's own domain (rclpy imported only here)."""
+    rclpy = pytest.importorskip('rclpy')
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('test_monitor')
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Mark ``graph`` every test that starts ROS processes (it takes ``ros_env``).
 

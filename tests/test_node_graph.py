@@ -24,16 +24,6 @@ from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
 from furuta_ros_support.ros_plumbing import state_message, torque_message  # noqa: E402
 
 
-@pytest.fixture
-def monitor(ros_env: dict[str, str]):
-    """An rclpy node in the test process on the test's own domain."""
-    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('test_monitor')
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
 def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """The loop as four processes in lockstep, with a live model switch.

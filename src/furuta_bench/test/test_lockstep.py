@@ -14,7 +14,7 @@ from furuta_controller.metrics import error_matrix
 from furuta_friction.params import FrictionParams
 
 FIELDS = ('true_state', 'measured_state', 'estimated_state', 'friction_estimate', 'friction_z',
-          'arm_torque', 'applied_torque', 'plant_friction')
+          'arm_torque', 'applied_torque', 'plant_friction', 'estimator_forces')
 
 
 def q11(tape) -> float:
@@ -41,6 +41,10 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.friction_drift_rate': 0.05, 'effects.pendulum_viscous': 1e-4},
     {'estimator.model': 'lugre_euler', 'effects.resonance_gain': 50.0,
      'estimator.velocity_source': 'measured', 'controller.kind': 'continuous'},
+    {'estimator.model': 'lugre_adaptive', 'controller.feedback': 'observer',
+     'sensor.quantization': 1e-4, 'plant_friction': FrictionParams().scaled_forces(1.3),
+     'effects.friction_step_time': 0.2000347, 'effects.friction_step_factor': 0.8,
+     'estimator.params': FrictionParams(adapt_gain=200.0, adapt_leakage=0.5)},
     {'estimator.model': 'lugre_freidovich', 'effects.actuator_lag': 0.01,
      'effects.motor_gain_error': 0.2, 'controller.drive_lag_s': 0.01, 'controller.drive_gain': 1.2,
      'effects.ripple_amplitude': 3e-3, 'effects.ripple_harmonic': 12.0,

@@ -3,9 +3,10 @@
 #   ros2 run furuta_friction friction_estimator --ros-args --params-file friction_estimator.yaml
 friction_estimator:
   ros__parameters:
-    model: none  # friction model (furuta_friction.MODEL_NAMES) one of: none, coulomb, coulomb_stiction, coulomb_stribeck, coulomb_viscous, coulomb_regularized, dahl, lugre, lugre_freidovich, lugre_euler, lugre_observer_shiriaev, lugre_observer_freidovich
+    model: none  # friction model (furuta_friction.MODEL_NAMES) one of: none, coulomb, coulomb_stiction, coulomb_stribeck, coulomb_viscous, coulomb_regularized, dahl, lugre, lugre_freidovich, lugre_euler, lugre_observer_shiriaev, lugre_observer_freidovich, lugre_adaptive
     sample_time: 0.001  # estimator sample time T [s]: the graph period [1e-05 .. 1.0]
     velocity_source: measured  # velocity the estimator uses one of: measured, estimated
+    adapted_file: friction_adapted.yaml  # where ~/write_adapted writes the forces
     realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]
     F_c_pos: 0.014  # F_c_pos (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     F_c_neg: 0.012  # F_c_neg (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
@@ -38,3 +39,9 @@ friction_estimator:
     ripple_nm: 0.0  # ripple_nm (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     ripple_harmonic: 1.0  # ripple_harmonic (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
     ripple_phase: 0.0  # ripple_phase (FrictionParams; rotational units, Table C.2 default) [-1000.0 .. 1000.0]
+    adapt_gain: 15.0  # adapt_gain (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    adapt_dead_zone: 0.0  # adapt_dead_zone (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    adapt_leakage: 0.0  # adapt_leakage (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    adapt_min_factor: 0.5  # adapt_min_factor (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    adapt_max_factor: 2.0  # adapt_max_factor (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]
+    adapt_min_speed: 0.0  # adapt_min_speed (FrictionParams; rotational units, Table C.2 default) [0.0 .. 1000000000000.0]

@@ -22,6 +22,9 @@ control : float
     Controller torque without compensation [Nm]; signs the stiction of the static maps (Fig. 3.5).
 position_error, velocity_error : float
     φ - φ_ref [rad] and φ̇ - φ̇_ref [rad/s] for the closed-loop observers (eqs. 5.2, 5.3).
+innovation : float
+    φ_k - φ̂_k [rad]: the measured arm angle less the high-gain observer's estimate for the same
+    sample (lugre_adaptive's error; kernels.lugre_adaptive_step).
 """
 
 from __future__ import annotations
@@ -58,6 +61,16 @@ class FrictionEstimator:
         """Internal friction state in the Freidovich form (eq. 3.12) [Nm]; 0 for static maps."""
         return float(self._state[kernels.Z_NM])
 
+    @property
+    def nominal_forces(self) -> tuple[float, float, float, float]:
+        """The parameters' (F_c+, F_c-, F_s+, F_s-) [Nm]."""
+        return tuple(float(f) for f in self._pv[:kernels.N_ADAPTED])  # type: ignore[return-value]
+
+    @property
+    def forces(self) -> tuple[float, float, float, float]:
+        """The (F_c+, F_c-, F_s+, F_s-) in use [Nm]: the nominal ones, adapted by lugre_adaptive."""
+        return self.nominal_forces
+
     def reset(self, z0: float = 0.0) -> None:
         """Reset the internal state to ``z0`` [Nm] (static models stay at 0)."""
         self._state[:] = 0.0
@@ -65,15 +78,15 @@ class FrictionEstimator:
             self._state[kernels.Z_NM] = float(z0)
 
     def step(self, velocity: float, *, control: float = 0.0, position_error: float = 0.0,
-             velocity_error: float = 0.0, position: float = 0.0) -> float:
+             velocity_error: float = 0.0, position: float = 0.0, innovation: float = 0.0) -> float:
         """Return F_F at this sample [Nm] and advance the state one period.
 
         ``position`` (φ [rad]) matters only with the position terms of
         :func:`~furuta_friction.kernels.extended_estimate` (``pos_*``, ``bump_*``, ``ripple_*``).
         """
         friction = kernels.estimator_step(self.code, self._state, float(velocity), float(control),
-                                          float(position_error), float(velocity_error), self._pv,
-                                          self.sample_time)
+                                          float(position_error), float(velocity_error),
+                                          float(innovation), self._pv, self.sample_time)
         return kernels.extended_estimate(friction, float(position), float(velocity), self._pv)
 
 
@@ -193,18 +206,63 @@ class LugreObserverFreidovich(FrictionEstimator):
     dynamic = True
 
 
+class LugreAdaptive(FrictionEstimator):
+    """Freidovich LuGre whose forces F_c±, F_s± adapt on-line (the thesis's outlook, section 7.2).
+
+    Section 6.1.1 finds the forces the parameters that matter most; v_s and σ0 cannot be
+    identified from the rig's measurements and stay fixed (section 7.2). The update law, its
+    regressor and the projection are in :func:`kernels.lugre_adaptive_step`; its parameters are
+    ``adapt_*`` of :class:`FrictionParams`, whose forces are the nominal (starting) values.
+
+    Why it converges, and where the argument stops. With θ̃ = θ - θ* (θ* the forces that match
+    the plant), V = θ̃ᵀθ̃ / (2γ) and, in sliding, F_F - F ≈ ψᵀθ̃, the update without projection
+    and leakage gives ``dV/dt = -s ψᵀθ̃``. The error s is the observer's innovation, which in the
+    observer's quasi-steady state is c (F_F - F) with c = ε² (M⁻¹)₁₁ > 0 (M positive definite):
+    ``dV/dt ≈ -c (ψᵀθ̃)² <= 0``, a gradient descent on the squared compensation error, whatever
+    the LQ loop does; θ̃ → 0 along the directions ψ the run excites (the forces of the
+    directions and speeds it moves at: a zero cycle that slides slowly teaches F_s more than
+    F_c). The approximation needs the adaptation slow against the observer (poles at -1/ε,
+    -100 1/s with Table C.2), and it fails while the arm sticks (adapt_min_speed > 0 leaves
+    those samples out; by default they count, as the slow stick-slip is where F_s shows).
+    What holds regardless: the projection keeps every force within its bounds, the leakage
+    (λ > 0) keeps θ̃ ultimately bounded against noise and unmodelled effects (σ-modification),
+    the dead zone stops the drift that quantisation alone could drive, and γ = 0 is
+    :class:`LugreFreidovich` exactly. Every adapted set is checked for eq. 1.5 and
+    dissipativity (:func:`furuta_friction.adaptation.checks`), reported, not enforced (Table C.2
+    itself violates eq. 1.5 at small |v|).
+    """
+
+    name = 'lugre_adaptive'
+    dynamic = True
+
+    @property
+    def forces(self) -> tuple[float, float, float, float]:
+        """The adapted (F_c+, F_c-, F_s+, F_s-) [Nm]; the nominal ones before the first step."""
+        if self._state[kernels.ADAPT_READY] == 0.0:
+            return self.nominal_forces
+        start = kernels.ADAPT_FORCES
+        return tuple(float(f) for f in self._state[start:start + kernels.N_ADAPTED])  # type: ignore
+
+    def resume(self, forces: tuple[float, float, float, float]) -> None:
+        """Continue from ``forces`` (F_c+, F_c-, F_s+, F_s-) [Nm]: a switch back, a handover."""
+        start = kernels.ADAPT_FORCES
+        self._state[start:start + kernels.N_ADAPTED] = forces
+        self._state[kernels.ADAPT_SENSITIVITIES:] = 0.0
+        self._state[kernels.ADAPT_READY] = 1.0
+
+
 #: Model names, used unchanged by the CLI, the scenarios and the ``model`` parameter; the index
 #: of a name is its kernel code (kernels.NONE ... kernels.OBSERVER_FREIDOVICH).
 MODEL_NAMES: tuple[str, ...] = (
     'none', 'coulomb', 'coulomb_stiction', 'coulomb_stribeck', 'coulomb_viscous',
     'coulomb_regularized', 'dahl', 'lugre', 'lugre_freidovich', 'lugre_euler',
-    'lugre_observer_shiriaev', 'lugre_observer_freidovich',
+    'lugre_observer_shiriaev', 'lugre_observer_freidovich', 'lugre_adaptive',
 )
 
 _CLASSES: dict[str, type[FrictionEstimator]] = {
     cls.name: cls for cls in (NoFriction, Coulomb, CoulombStiction, CoulombStribeck, CoulombViscous,
                               CoulombRegularized, Dahl, LugreContinuous, LugreFreidovich, LugreEuler,
-                              LugreObserverShiriaev, LugreObserverFreidovich)
+                              LugreObserverShiriaev, LugreObserverFreidovich, LugreAdaptive)
 }
 
 
@@ -246,3 +304,28 @@ def handover_state(old: FrictionEstimator, last_output: float, new: FrictionEsti
     p = new.params
     z0 = old.z if old.dynamic else last_output
     new.reset(max(-p.F_s_neg, min(p.F_s_pos, z0)) if math.isfinite(z0) else 0.0)
+
+
+class AdaptedMemory:
+    """What lugre_adaptive had learnt, kept across live switches (the friction_estimator node).
+
+    :meth:`switch` hands the state over (:func:`handover_state`) and, when the new estimator is
+    lugre_adaptive, resumes its forces from the last adaptive one, so that switching away and
+    back, or changing a parameter such as the gain, keeps what was learnt. Not when the nominal
+    forces changed: a new nominal set (a parameters file written from the adapted values, say)
+    is where the adaptation starts.
+    """
+
+    def __init__(self) -> None:
+        self.nominal: tuple[float, ...] | None = None
+        self.forces: tuple[float, float, float, float] | None = None
+
+    def switch(self, old: FrictionEstimator, last_output: float,
+               new: FrictionEstimator) -> None:
+        """Start ``new`` from ``old``: its state, and what the adaptation had learnt."""
+        if isinstance(old, LugreAdaptive):
+            self.nominal, self.forces = old.nominal_forces, old.forces
+        handover_state(old, last_output, new)
+        if isinstance(new, LugreAdaptive) and self.forces is not None \
+                and new.nominal_forces == self.nominal:
+            new.resume(self.forces)

@@ -7,66 +7,33 @@ without a restart; the new model takes over the old one's internal state (a dyna
 a static estimate clipped to the new stiction levels), so the output moves to the new model's
 estimate without a transient of its own. Every friction parameter is a parameter; invalid values
 are refused with a reason naming the parameter, and the running estimator is not touched.
+/furuta/status (1 Hz): the forces in use (lugre_adaptive's adapted ones, checked), which
+``~/write_adapted`` (std_srvs/Trigger) writes to ``adapted_file`` (adaptation.AdaptedMemory
+says when a switch resumes them).
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from furuta_interfaces.msg import FrictionEstimate
 from furuta_ros_support import cdr
 from furuta_ros_support.references_by_stamp import ReferencesByStamp
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
-    REALTIME_PRIORITY,
     SAMPLE_QOS,
     ParameterSnapshot,
-    ParamSpec,
     RawPublisher,
+    StatusPublisher,
     spin,
     subscribe_controller_phase,
     subscribe_raw,
 )
 
-from .estimators import MODEL_NAMES, handover_state, load_kernels, make_estimator
-from .params import FrictionParams
-
-
-@dataclasses.dataclass(frozen=True)
-class EstimatorSettings:
-    """The immutable parameter snapshot of the node."""
-
-    model: str
-    sample_time: float
-    velocity_source: str
-    params: FrictionParams
-
-
-def parameter_specs() -> list[ParamSpec]:
-    """Every parameter of the node with its description and range."""
-    defaults = FrictionParams()
-    specs = [
-        ParamSpec('model', 'none', 'friction model (furuta_friction.MODEL_NAMES)',
-                  choices=MODEL_NAMES),
-        ParamSpec('sample_time', 1e-3, 'estimator sample time T [s]: the graph period', 1e-5, 1.0),
-        ParamSpec('velocity_source', 'measured', 'velocity the estimator uses',
-                  choices=('measured', 'estimated')),
-        REALTIME_PRIORITY,
-    ]
-    for field in dataclasses.fields(FrictionParams):
-        specs.append(ParamSpec(field.name, getattr(defaults, field.name),
-                               f'{field.name} (FrictionParams; rotational units, Table C.2 default)',
-                               *FrictionParams.value_range(field.name)))
-    return specs
-
-
-def build_settings(values: dict) -> EstimatorSettings:
-    """Snapshot from parameter values; the core refuses bad combinations by name."""
-    friction = {f.name: float(values[f.name]) for f in dataclasses.fields(FrictionParams)}
-    return EstimatorSettings(values['model'], float(values['sample_time']), values['velocity_source'],
-                             FrictionParams(**friction))
+from .adaptation import ArmInnovation, StatusValues, write_adapted
+from .estimators import AdaptedMemory, load_kernels, make_estimator
+from .ros_parameters import build_settings, parameter_specs
 
 
 class FrictionEstimatorNode(Node):
@@ -80,45 +47,60 @@ class FrictionEstimatorNode(Node):
         self._estimator = make_estimator(self._active.model, self._active.params,
                                          self._active.sample_time)
         self._last_output = 0.0
+        self._memory, self._status_values = AdaptedMemory(), StatusValues()
+        self._status = StatusPublisher(self, 'friction_estimator', 'furuta')
+        self.create_timer(1.0, lambda: self._status.publish([], self._status_values(self._estimator)))
+        self.create_service(Trigger, '~/write_adapted', self._on_write_adapted)
         self._references = ReferencesByStamp()  # the one in force at each state's stamp
         self._last_torque = 0.0
         self._pub = RawPublisher(self, FrictionEstimate, '/furuta/friction_estimate')
-        self._state_subscription = None
-        self._subscribe(self._active.velocity_source)
-        subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
-        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_torque, CONTRACT_QOS)
+        self._state_subscriptions: list = []
+        self._innovation = ArmInnovation()
+        self._subscribe(self._active.velocity_source, self._active.model == 'lugre_adaptive')
+        subscribe_raw(self, 'state', '/furuta/reference', self._references.add, CONTRACT_QOS)
+        subscribe_raw(self, 'torque', '/furuta/arm_torque',
+                      lambda ns, u: setattr(self, '_last_torque', u), CONTRACT_QOS)
         # a swing-up has no reference to track: the closed-loop observers get no tracking error
         # until the controller balances (as on the runner; here the status's 10 Hz later)
         self._tracking = True
-        subscribe_controller_phase(self, self._on_phase)
+        subscribe_controller_phase(self, lambda phase: setattr(self, '_tracking', phase == 'balance'))
 
-    def _subscribe(self, source: str) -> None:
-        """Listen to the state topic of the velocity source only (one message less per period)."""
-        if self._state_subscription is not None:
-            self.destroy_subscription(self._state_subscription)
-        topic = '/furuta/measured_state' if source == 'measured' else '/furuta/estimated_state'
-        self._state_subscription = subscribe_raw(
-            self, 'state', topic, lambda ns, x: self._on_state(ns, x, source), SAMPLE_QOS)
-        self._source = source
+    def _subscribe(self, source: str, pairing: bool) -> None:
+        """Listen to the velocity source's state, and to the other one only while adapting.
 
-    def _on_reference(self, ns: int, x: tuple[float, float, float, float]) -> None:
-        self._references.add(ns, x)
+        lugre_adaptive's innovation pairs both; one message less per period otherwise.
+        """
+        for subscription in self._state_subscriptions:
+            self.destroy_subscription(subscription)
+        other = 'estimated' if source == 'measured' else 'measured'
+        self._state_subscriptions = [subscribe_raw(self, 'state', f'/furuta/{source}_state',
+                                                   lambda ns, x: self._on_state(ns, x, source),
+                                                   SAMPLE_QOS)]
+        if pairing:
+            self._state_subscriptions.append(subscribe_raw(
+                self, 'state', f'/furuta/{other}_state',
+                lambda ns, x: self._innovation.add(other, ns, x[0]), SAMPLE_QOS))
+        self._source, self._pairing = source, pairing
 
-    def _on_torque(self, ns: int, torque: float) -> None:
-        self._last_torque = torque
-
-    def _on_phase(self, phase: str) -> None:
-        self._tracking = phase == 'balance'
+    def _on_write_adapted(self, request: Trigger.Request,
+                          response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = write_adapted(self._estimator,
+                                                           self._active.adapted_file)
+        return response
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float], source: str) -> None:
         phi, phi_dot = x[0], x[1]
         settings = self.settings.current  # read once per tick
         if settings.velocity_source != self._source:
-            self._subscribe(settings.velocity_source)
+            self._subscribe(settings.velocity_source, self._pairing)
             return
+        if (settings.model == 'lugre_adaptive') != self._pairing:
+            self._subscribe(settings.velocity_source, not self._pairing)
+        if self._pairing:
+            self._innovation.add(source, ns, phi)
         if settings is not self._active:
             new = make_estimator(settings.model, settings.params, settings.sample_time)
-            handover_state(self._estimator, self._last_output, new)
+            self._memory.switch(self._estimator, self._last_output, new)
             if settings.model != self._active.model:  # not for each parameter change
                 self.get_logger().info(f'friction model now {settings.model}')
             self._estimator, self._active = new, settings
@@ -128,7 +110,7 @@ class FrictionEstimatorNode(Node):
         torque = self._estimator.step(phi_dot, control=control,
                                       position_error=track * (phi - x_ref[0]),
                                       velocity_error=track * (phi_dot - x_ref[1]),
-                                      position=phi)
+                                      position=phi, innovation=self._innovation.value)
         self._last_output = torque
         self._pub.publish(ns, cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
                                                    phi_dot))

@@ -20,16 +20,23 @@ from ._jit import njit
  DAHL_F_C, DAHL_SIGMA_0, DAHL_EXPONENT, DAHL_F_V, THRES_COUL_VEL, THRES_COUL_CONT,
  COULOMB_REG_VEL, RHO_OBS1, RHO_OBS2, RHO2_OBS2, POS_AMPLITUDE, POS_HARMONIC, POS_PHASE,
  BUMP_AMPLITUDE, BUMP_CENTRE, BUMP_WIDTH, DRAG_NM_S2, RIPPLE_NM, RIPPLE_HARMONIC,
- RIPPLE_PHASE) = range(31)
-N_PARAMS = 31
+ RIPPLE_PHASE, ADAPT_GAIN, ADAPT_DEAD_ZONE, ADAPT_LEAKAGE, ADAPT_MIN_FACTOR, ADAPT_MAX_FACTOR,
+ ADAPT_MIN_SPEED) = range(37)
+N_PARAMS = 37
+#: the forces lugre_adaptive adapts: F_c+, F_c-, F_s+, F_s- (the first four parameters)
+N_ADAPTED = 4
 
 # model codes: the index in furuta_friction.estimators.MODEL_NAMES
 (NONE, COULOMB, COULOMB_STICTION, COULOMB_STRIBECK, COULOMB_VISCOUS, COULOMB_REGULARIZED, DAHL,
- LUGRE, LUGRE_FREIDOVICH, LUGRE_EULER, OBSERVER_SHIRIAEV, OBSERVER_FREIDOVICH) = range(12)
+ LUGRE, LUGRE_FREIDOVICH, LUGRE_EULER, OBSERVER_SHIRIAEV, OBSERVER_FREIDOVICH,
+ LUGRE_ADAPTIVE) = range(13)
 
-# estimator state vector layout
-Z_NM, V_PREV, HAS_PREV = range(3)
-N_STATE = 3
+# estimator state vector layout: z_F, the previous velocity (continuous LuGre), and for
+# lugre_adaptive a flag (forces set), the adapted forces and their sensitivities dz_F/dF
+Z_NM, V_PREV, HAS_PREV, ADAPT_READY = range(4)
+ADAPT_FORCES = 4
+ADAPT_SENSITIVITIES = ADAPT_FORCES + N_ADAPTED
+N_STATE = ADAPT_SENSITIVITIES + N_ADAPTED
 LUGRE_SUBSTEPS = 16
 
 
@@ -217,11 +224,100 @@ def extended_estimate(friction_nm: float, phi: float, v: float, pv: np.ndarray) 
 
 
 @njit
+def stribeck_gradient(v: float, pv: np.ndarray) -> tuple[float, float, float, float]:
+    """∂g/∂(F_c+, F_c-, F_s+, F_s-) at v: g of eq. 3.14 is linear in the forces [-].
+
+    ``(1 - e, 0, e, 0)`` for v > 0 and ``(0, 1 - e, 0, e)`` for v < 0, e = exp(-(v/v_s)²);
+    ``(0, 0, ½, ½)`` at v = 0, where g is the mean of both stiction levels.
+    """
+    if v == 0.0:
+        return 0.0, 0.0, 0.5, 0.5
+    e = math.exp(-(v / pv[V_S]) ** 2)
+    if v > 0.0:
+        return 1.0 - e, 0.0, e, 0.0
+    return 0.0, 1.0 - e, 0.0, e
+
+
+@njit
+def lugre_adaptive_step(state: np.ndarray, v: float, innovation: float, pv: np.ndarray,
+                        dt: float) -> float:
+    """Freidovich LuGre (eqs. 3.12-3.17) with F_c± and F_s± adapted on-line: F_F at t_k [Nm].
+
+    The forces θ = (F_c+, F_c-, F_s+, F_s-) live in ``state`` (started at the nominal ``pv``);
+    the estimate and z_F use them as eq. 3.16 uses the fixed ones. The error is the arm's
+    innovation ``s = φ_k - φ̂_k`` [rad] of the high-gain observer (section 3.1.3), which is fed
+    the controller's torque without compensation: its model is the plant with friction exactly
+    compensated, so what it cannot explain is the compensation error. In the observer's steady
+    state ``s ≈ ε² (M⁻¹)₁₁ (F_F - F)`` (ε = eps_arm, M the inertia matrix of eq. 2.25), of the
+    sign of F_F - F whatever the controller and the reference do. The update is the gradient
+    law, with leakage λ towards the nominal θ0, a dead zone δ on s and none at |v| <= v_min::
+
+        θ_{k+1} = Π[θ_k - T (γ s_δ ψ_k + λ (θ_k - θ0))],   ψ = ∂F_F/∂θ
+
+    s_δ = sgn(s) max(|s| - δ, 0); Π clips each force to [f_min θ0, f_max θ0] and then keeps
+    F_s >= F_c per direction (both set to their mean when not). The regressor ψ is the exact
+    sensitivity of the estimate: with x_j = ∂z_F/∂θ_j, a = σ0|v|/g and g_j = ∂g/∂θ_j
+    (:func:`stribeck_gradient`), differentiating eq. 3.12 and 3.13 gives::
+
+        dx_j/dt = -a x_j + σ0 |v| z_F g_j / g²        (stepped exactly like eq. 3.16)
+        ψ_j = x_j (1 - σ1(v)|v|/g) + σ1(v) |v| z_F g_j / g²
+
+    In steady sliding ψ → sgn(v) g_j: the law raises the force of the direction the arm moves
+    in when the arm moves less than the observer predicts (s sgn(v) < 0). While the arm sticks,
+    the innovation also holds the controller's torque that stiction takes (the estimate acts
+    through z alone then, ψ = x); v_min > 0 leaves those samples out. With γ = 0 and λ = 0 the
+    forces stay θ0 and every number equals :data:`LUGRE_FREIDOVICH`'s.
+    """
+    if state[ADAPT_READY] == 0.0:
+        for j in range(N_ADAPTED):
+            state[ADAPT_FORCES + j] = pv[j]
+            state[ADAPT_SENSITIVITIES + j] = 0.0
+        state[ADAPT_READY] = 1.0
+    pa = np.empty(pv.shape[0])
+    for i in range(pv.shape[0]):
+        pa[i] = pv[i]
+    for j in range(N_ADAPTED):
+        pa[j] = state[ADAPT_FORCES + j]
+    z = state[Z_NM]
+    force = lugre_force(z, v, pa, 0.0)
+    g = stribeck_level(v, pa)
+    speed = abs(v)
+    a = pa[SIGMA_0] * speed / g
+    slip = damping(v, pa) * speed / g
+    grad = stribeck_gradient(v, pa)
+    dead = pv[ADAPT_DEAD_ZONE]
+    drive = 0.0
+    if speed > pv[ADAPT_MIN_SPEED] and abs(innovation) > dead:
+        drive = innovation - dead if innovation > 0.0 else innovation + dead
+    for j in range(N_ADAPTED):
+        shape = speed * z * grad[j] / (g * g)
+        x = state[ADAPT_SENSITIVITIES + j]
+        psi = x * (1.0 - slip) + damping(v, pa) * shape
+        state[ADAPT_SENSITIVITIES + j] = exact_linear_step(x, a, pa[SIGMA_0] * shape, dt)
+        theta = pa[j] - dt * (pv[ADAPT_GAIN] * drive * psi + pv[ADAPT_LEAKAGE] * (pa[j] - pv[j]))
+        if not math.isfinite(theta):  # a non-finite input: keep what was learnt
+            theta = pa[j]
+            state[ADAPT_SENSITIVITIES + j] = 0.0
+        state[ADAPT_FORCES + j] = min(pv[ADAPT_MAX_FACTOR] * pv[j],
+                                      max(pv[ADAPT_MIN_FACTOR] * pv[j], theta))
+    for side in range(2):  # F_s >= F_c per direction (eq. 3.14's Stribeck curve falls)
+        c, s = ADAPT_FORCES + side, ADAPT_FORCES + 2 + side
+        if state[s] < state[c]:
+            mean = 0.5 * (state[s] + state[c])
+            state[s] = mean
+            state[c] = mean
+    state[Z_NM] = lugre_exact_step(z, v, pa, dt, 0.0)
+    return force
+
+
+@njit
 def estimator_step(code: int, state: np.ndarray, v: float, u: float, position_error: float,
-                   velocity_error: float, pv: np.ndarray, dt: float) -> float:
+                   velocity_error: float, innovation: float, pv: np.ndarray, dt: float) -> float:
     """One sample of the estimator ``code``: return F_F at t_k and advance ``state`` in place.
 
-    ``state`` is (z_F [Nm], previous velocity [rad/s], 1 if a previous velocity exists).
+    ``innovation`` is φ - φ̂ of the high-gain observer [rad] (lugre_adaptive only). ``state``
+    is (z_F [Nm], previous velocity [rad/s], 1 if a previous velocity exists, then
+    lugre_adaptive's flag, forces [Nm] and sensitivities [-]; see the layout above).
     """
     z = state[Z_NM]
     if code == NONE:
@@ -248,6 +344,8 @@ def estimator_step(code: int, state: np.ndarray, v: float, u: float, position_er
         bound = 2.0 * max(pv[F_S_POS], pv[F_S_NEG])
         force = lugre_force(z, v, pv, 0.0)
         return max(-bound, min(bound, force)) if math.isfinite(force) else 0.0
+    if code == LUGRE_ADAPTIVE:
+        return lugre_adaptive_step(state, v, innovation, pv, dt)
     k = observer_injection(code, v, position_error, velocity_error, pv)
     state[Z_NM] = lugre_exact_step(z, v, pv, dt, k)
     return lugre_force(z, v, pv, k)

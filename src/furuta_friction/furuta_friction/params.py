@@ -76,6 +76,20 @@ class FrictionParams:
         ``effects.ripple_*``): the estimate subtracts it, so the compensation cancels it.
     rho_obs2, rho2_obs2 : float
         Design constants ρ [-] and ρ2 [s] of friction observer 2, eq. 5.3.
+    adapt_gain : float
+        lugre_adaptive's adaptation gain γ [Nm/(rad s)] (kernels.lugre_adaptive_step); 0 makes it
+        lugre_freidovich exactly. The forces F_c±, F_s± above are its nominal (starting) values.
+        15 (with the Table C.2 observer, ε = 1e-2): forces ±30 % off are learnt within 20 s,
+        and with 2π/4096 encoders they wander < 10 % on a matching plant (docs/adaptation.md).
+    adapt_dead_zone : float
+        No adaptation while its error, the observer's innovation |φ - φ̂|, is <= δ [rad].
+    adapt_leakage : float
+        σ-modification λ pulling the forces back to their nominal values [1/s]; 0 is off.
+    adapt_min_factor, adapt_max_factor : float
+        Projection bounds: each adapted force stays in [f_min, f_max] × its nominal value [-].
+    adapt_min_speed : float
+        No adaptation while |φ̇| <= this [rad/s]; 0 (default): the slow stick-slip of a zero
+        cycle is where F_s is learnt (0.01 stopped the adaptation to a drift altogether).
     """
 
     F_c_pos: float = 0.014
@@ -109,6 +123,12 @@ class FrictionParams:
     ripple_nm: float = 0.0
     ripple_harmonic: float = 1.0
     ripple_phase: float = 0.0
+    adapt_gain: float = 15.0
+    adapt_dead_zone: float = 0.0
+    adapt_leakage: float = 0.0
+    adapt_min_factor: float = 0.5
+    adapt_max_factor: float = 2.0
+    adapt_min_speed: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse any value the models cannot use, naming the field."""
@@ -117,7 +137,8 @@ class FrictionParams:
                     'dahl_exponent', 'coulomb_reg_vel', 'rho_obs1', 'rho_obs2', 'bump_width')
         non_negative = ('F_c_pos', 'F_c_neg', 'sigma_1', 'F_v_pos', 'F_v_neg', 'dahl_F_v',
                         'thres_coul_vel', 'thres_coul_cont', 'rho2_obs2', 'drag_nm_s2',
-                        'ripple_nm', 'ripple_harmonic')
+                        'ripple_nm', 'ripple_harmonic', 'adapt_gain', 'adapt_dead_zone',
+                        'adapt_leakage', 'adapt_min_speed')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise FrictionParameterError(name, getattr(self, name), 'must be > 0')
@@ -126,6 +147,11 @@ class FrictionParams:
                 raise FrictionParameterError(name, getattr(self, name), 'must be >= 0')
         if not 0.0 <= self.pos_amplitude < 1.0:
             raise FrictionParameterError('pos_amplitude', self.pos_amplitude, 'must be in [0, 1)')
+        if not 0.0 < self.adapt_min_factor <= 1.0:
+            raise FrictionParameterError('adapt_min_factor', self.adapt_min_factor,
+                                         'must be in (0, 1] (the nominal force lies in the bounds)')
+        if self.adapt_max_factor < 1.0:
+            raise FrictionParameterError('adapt_max_factor', self.adapt_max_factor, 'must be >= 1')
         if self.pos_harmonic < 0.0:
             raise FrictionParameterError('pos_harmonic', self.pos_harmonic, 'must be >= 0')
         if self.bump_amplitude <= -1.0:

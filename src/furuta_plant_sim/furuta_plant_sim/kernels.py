@@ -34,8 +34,9 @@ N_PLANT_STATE = 7
 # plant-effects vector layout (furuta_bench.sim.scenario.PlantEffects.vector)
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
  RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
- BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG, BACK_EMF_DAMPING) = range(19)
-N_EFFECTS = 19
+ BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG, BACK_EMF_DAMPING, STEP_TIME,
+ STEP_FACTOR) = range(21)
+N_EFFECTS = 21
 
 
 @njit
@@ -63,13 +64,16 @@ def quantize(x: float, q: float) -> float:
 
 @njit
 def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
-    """Multiplier of the plant's arm friction: position terms times slow drift (unmodelled effects).
+    """Multiplier of the plant's arm friction: position terms, slow drift and a step in time.
 
-    ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t)``: section 4.2.1 (friction varies with φ, as a
-    harmonic and as a local spot b of :func:`furuta_friction.kernels.raised_cosine_bump`) and
-    section 3.2.1 (friction changes with operation time).
+    ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t) c(t)``: section 4.2.1 (friction varies with φ,
+    as a harmonic and as a local spot b of :func:`furuta_friction.kernels.raised_cosine_bump`) and
+    section 3.2.1 (friction changes with operation time: a drift r, and c(t) = 1 before
+    ``friction_step_time``, ``friction_step_factor`` from then on).
     """
     scale = 1.0 + ev[DRIFT_RATE] * t
+    if t >= ev[STEP_TIME]:
+        scale *= ev[STEP_FACTOR]
     if ev[POS_AMPLITUDE] != 0.0:
         scale *= 1.0 + ev[POS_AMPLITUDE] * math.cos(ev[POS_HARMONIC] * phi + ev[POS_PHASE])
     if ev[BUMP_AMPLITUDE] != 0.0:

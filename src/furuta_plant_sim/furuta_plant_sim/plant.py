@@ -75,6 +75,11 @@ class PlantEffects:
         ``V = R_m u / k_t`` and the motor gives ``k_t (V − k_m φ̇) / R_m = u − (k_t k_m / R_m) φ̇``:
         the back-EMF brakes the arm as a viscous friction of k_t k_m / R_m [Nm s/rad], which no
         model of the arm's friction is told about (QUBE-Servo 2: 8.4 Ω, 0.042, 0.042: 2.1e-4).
+    friction_step_time, friction_step_factor : float
+        From ``friction_step_time`` [s] on, the arm friction is ``friction_step_factor`` times
+        what it was [-] (1: no step): a sudden change of the forces in a run (section 3.2.1).
+        Like the drift it scales the whole friction torque, so in sliding the forces F_c and
+        F_s, and with them σ0 z, σ1 and F_v: the adaptive estimator adapts the forces only.
     """
 
     position_friction_amplitude: float = 0.0
@@ -101,6 +106,8 @@ class PlantEffects:
     motor_resistance_ohm: float = 0.0
     motor_torque_constant: float = 0.0
     motor_emf_constant: float = 0.0
+    friction_step_time: float = 0.0
+    friction_step_factor: float = 1.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -115,7 +122,10 @@ class PlantEffects:
                      'motor_torque_constant', 'motor_emf_constant'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
-        for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width'):
+        if self.friction_step_time < 0:
+            raise PlantParameterError('friction_step_time', self.friction_step_time, 'must be >= 0')
+        for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width',
+                     'friction_step_factor'):
             if getattr(self, name) <= 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be > 0')
         if not float(self.actuator_delay).is_integer() or self.actuator_delay < 0:
@@ -150,7 +160,8 @@ class PlantEffects:
             2.0 * math.pi * self.resonance_frequency, self.resonance_damping, self.resonance_gain,
             1.0 if self.arm_friction else 0.0, self.ripple_amplitude, self.ripple_harmonic,
             self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
-            self.friction_bump_width, self.quadratic_drag, self.back_emf_damping])
+            self.friction_bump_width, self.quadratic_drag, self.back_emf_damping,
+            self.friction_step_time, self.friction_step_factor])
 
     @property
     def back_emf_damping(self) -> float:

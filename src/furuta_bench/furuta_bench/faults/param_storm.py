@@ -127,7 +127,9 @@ def switch_bound_nm(model: str, span: dict[str, tuple[float, float]], *, velocit
       ``z_b + σ1(v) |v| (1 + z_b/g) + F_v |v|`` with ``z_b = max(F_s, |z|)``;
     * the observers add σ1(v) |K| to that, K of eq. 5.2 / 5.3 from the tracking errors (with σ1
       itself in K's scale, as the kernel has it);
-    * forward-Euler LuGre: ``2 F_s``, where it holds its estimate.
+    * forward-Euler LuGre: ``2 F_s``, where it holds its estimate;
+    * lugre_adaptive: LuGre's bound with g down to adapt_min_factor × min F_c± (its forces may
+      have been adapted down to that; the handed-over z is clipped to the nominal F_s).
 
     The position terms (pos_*, bump_*, ripple_*, drag) are taken as off: a storm leaves them.
     """
@@ -143,6 +145,8 @@ def switch_bound_nm(model: str, span: dict[str, tuple[float, float]], *, velocit
         return max(hi['dahl_F_c'], abs(z_in_nm)) + hi['dahl_F_v'] * v
     if model == 'lugre_euler':
         return 2.0 * F_s
+    if model == 'lugre_adaptive':
+        g *= span['adapt_min_factor'][0]
     z_b, sigma_1_v = max(F_s, abs(z_in_nm)), hi['sigma_1'] * _damping_decay(span, v)
     bound = z_b + sigma_1_v * v * (1.0 + z_b / g) + F_v * v
     gain = hi['sigma_0'] * (1.0 + hi['sigma_1'] * v / g)  # K's scale takes σ1 itself (eq. 5.2, 5.3)

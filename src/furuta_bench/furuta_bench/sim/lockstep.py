@@ -68,6 +68,9 @@ class Tape:
         The plant's arm friction at t_k [Nm].
     substeps : (n,)
         Integration sub-steps taken in the period.
+    estimator_forces : (n, 4)
+        The estimator's (F_c+, F_c-, F_s+, F_s-) after the period's step [Nm]: its parameters',
+        adapted by lugre_adaptive.
     scenario : Scenario
         What was run.
     """
@@ -85,6 +88,7 @@ class Tape:
     applied_torque: np.ndarray
     plant_friction: np.ndarray
     substeps: np.ndarray
+    estimator_forces: np.ndarray
     scenario: Scenario
 
     def error_matrix(self) -> np.ndarray:
@@ -159,7 +163,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
                   difference: bool, drive: np.ndarray, swing: bool, sp: np.ndarray,
                   out: np.ndarray, out_state: np.ndarray) -> None:
-    """The loop of the module docstring, compiled. ``out`` (n, 10), ``out_state`` (n, 4, 4).
+    """The loop of the module docstring, compiled. ``out`` (n, 12), ``out_state`` (n, 4, 4).
 
     ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead);
     ``swing`` runs the swing-up of ``sp`` (furuta_controller.swingup.SwingUpParams.vector).
@@ -216,8 +220,12 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         friction = fk.extended_estimate(
             fk.estimator_step(est_code, est_state, v_est, u_ctrl,
                               x_ctrl[0] - xref[k, 0] if tracking else 0.0,
-                              x_ctrl[1] - xref[k, 1] if tracking else 0.0, fv_est, T),
+                              x_ctrl[1] - xref[k, 1] if tracking else 0.0,
+                              x_meas[0] - x_hat[0], fv_est, T),
             x_ctrl[0], v_est, fv_est)
+        for j in range(fk.N_ADAPTED):
+            out[k, 8 + j] = (est_state[fk.ADAPT_FORCES + j] if est_code == fk.LUGRE_ADAPTIVE
+                             else fv_est[j])
         # 5. command
         u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
                                                                          + dither[k])
@@ -254,7 +262,8 @@ def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray) -> Tape:
                 measured_state=states[:, 1], estimated_state=states[:, 2], reference=states[:, 3],
                 control_torque=out[:, 0], friction_estimate=out[:, 1], friction_z=out[:, 2],
                 velocity_used=out[:, 3], arm_torque=out[:, 4], applied_torque=out[:, 5],
-                plant_friction=out[:, 6], substeps=out[:, 7].astype(int), scenario=scenario)
+                plant_friction=out[:, 6], substeps=out[:, 7].astype(int),
+                estimator_forces=out[:, 8:12], scenario=scenario)
 
 
 def _drive_vector(s: Scenario) -> np.ndarray:
@@ -268,7 +277,7 @@ def _simulate_compiled(s: Scenario) -> Tape:
     y[:4] = s.initial_state
     lq, H, x_hat = _loop_design(s)
     pole = FirstOrderLowPass.pole
-    out = np.zeros((n, 8))
+    out = np.zeros((n, 12))
     states = np.zeros((n, 4, 4))
     _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
                   s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
@@ -307,7 +316,7 @@ def _simulate_python(s: Scenario) -> Tape:
     noise, xref = noise_table(s), reference_table(s)
     q = s.sensor.quantization
     observed = np.array(s.controller.observed_mask)
-    out = np.zeros((n, 8))
+    out = np.zeros((n, 12))
     states = np.zeros((n, 4, 4))
     dither = dither_table(s)
     difference = s.sensor.velocity == 'difference'
@@ -336,7 +345,7 @@ def _simulate_python(s: Scenario) -> Tape:
         friction = estimator.step(v_est, control=u_ctrl,
                                   position_error=x_ctrl[0] - xref[k, 0] if tracking else 0.0,
                                   velocity_error=x_ctrl[1] - xref[k, 1] if tracking else 0.0,
-                                  position=x_ctrl[0])
+                                  position=x_ctrl[0], innovation=x_meas[0] - x_hat[0])
         u = u_ctrl + friction + dither[k]
         u = command_filter.step(u) if command_filter else u
         command = max(-s.plant.torque_limit, min(s.plant.torque_limit, drive.step(u)))
@@ -347,6 +356,7 @@ def _simulate_python(s: Scenario) -> Tape:
         applied = (1.0 + s.effects.motor_gain_error) * lagged
         out[k, :7] = (u_ctrl, friction, estimator.z, v_est, command, applied, plant.arm_friction())
         out[k, 7] = plant.advance(applied, T)
+        out[k, 8:12] = estimator.forces
     return _tape(s, out, states)
 
 
