@@ -39,7 +39,7 @@ TRUE = 'lugre (true forces)'
 def _run(job: tuple) -> tuple[float, np.ndarray, str]:
     """One run: Q11 over the span, force ratios at the end / min / max, the sets' checks.
 
-    The checks (eq. 1.5, dissipativity) are of the adapted set at every second of the run.
+    The checks (eq. 1.5, dissipativity) are of lugre_adaptive's set at every second of the run.
     """
     cycle, factor, scheme, duration, span, noisy, drift = job
     params = NOMINAL.scaled_forces(factor) if scheme == TRUE else NOMINAL
@@ -48,9 +48,11 @@ def _run(job: tuple) -> tuple[float, np.ndarray, str]:
                                                duration_s=duration, estimator_params=params,
                                                noisy=noisy, drift_per_s=drift))
     ratios = force_ratios(tape)
-    sets = [checks(adapted_params(NOMINAL, f)) for f in tape.estimator_forces[::10_000]]
-    verdict = (f'eq. 1.5 fails at |v| <= {max(c.passive_below for c in sets):.3g} rad/s at worst; '
-               f'dissipative in {sum(c.dissipative for c in sets)} of {len(sets)} sets')
+    verdict = ''
+    if scheme == 'lugre_adaptive':  # the others' set never changes
+        sets = [checks(adapted_params(NOMINAL, f)) for f in tape.estimator_forces[::10_000]]
+        verdict = (f'eq. 1.5 fails at |v| <= {max(c.passive_below for c in sets):.3g} rad/s at '
+                   f'worst; dissipative in {sum(c.dissipative for c in sets)} of {len(sets)} sets')
     return (q11_between(tape, *span), np.array([ratios[-1], ratios.min(axis=0), ratios.max(axis=0)]),
             verdict)
 

@@ -283,7 +283,8 @@ def lugre_adaptive_step(state: np.ndarray, v: float, innovation: float, pv: np.n
     g = stribeck_level(v, pa)
     speed = abs(v)
     a = pa[SIGMA_0] * speed / g
-    slip = damping(v, pa) * speed / g
+    sigma_1_v = damping(v, pa)
+    slip = sigma_1_v * speed / g
     grad = stribeck_gradient(v, pa)
     dead = pv[ADAPT_DEAD_ZONE]
     drive = 0.0
@@ -292,7 +293,7 @@ def lugre_adaptive_step(state: np.ndarray, v: float, innovation: float, pv: np.n
     for j in range(N_ADAPTED):
         shape = speed * z * grad[j] / (g * g)
         x = state[ADAPT_SENSITIVITIES + j]
-        psi = x * (1.0 - slip) + damping(v, pa) * shape
+        psi = x * (1.0 - slip) + sigma_1_v * shape
         state[ADAPT_SENSITIVITIES + j] = exact_linear_step(x, a, pa[SIGMA_0] * shape, dt)
         theta = pa[j] - dt * (pv[ADAPT_GAIN] * drive * psi + pv[ADAPT_LEAKAGE] * (pa[j] - pv[j]))
         if not math.isfinite(theta):  # a non-finite input: keep what was learnt

@@ -119,11 +119,9 @@ class PlantEffects:
         require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
                      'resonance_damping', 'quadratic_drag', 'motor_resistance_ohm',
-                     'motor_torque_constant', 'motor_emf_constant'):
+                     'motor_torque_constant', 'motor_emf_constant', 'friction_step_time'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
-        if self.friction_step_time < 0:
-            raise PlantParameterError('friction_step_time', self.friction_step_time, 'must be >= 0')
         for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width',
                      'friction_step_factor'):
             if getattr(self, name) <= 0:
