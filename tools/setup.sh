@@ -130,7 +130,22 @@ phase_done "colcon build"
 # that changed in another module would be served stale: drop the caches of the install tree.
 find "$ws/install" \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null || true
 
-# --- 5. environment script and the `furuta` command -------------------------------------------------
+# --- 5. the reference firmware (COLCON_IGNORE'd): natively for the tests, for the board as shipped --
+# The native build is the firmware's logic over a host hardware layer (firmware_sim runs it); the
+# board build (Arduino Mega 2560) needs Debian's gcc-avr, avr-libc and arduino-core-avr.
+firmware="$ws/src/furuta_hw_bridge/firmware"
+avr_missing=()
+command -v avr-g++ >/dev/null || avr_missing+=(gcc-avr)
+[ -f /usr/lib/avr/include/avr/io.h ] || avr_missing+=(avr-libc)
+[ -d /usr/share/arduino/hardware/arduino/avr/cores/arduino ] || avr_missing+=(arduino-core-avr)
+if [ "${#avr_missing[@]}" -gt 0 ]; then
+    apt_install "${avr_missing[@]}"
+fi
+make -s -C "$firmware" BUILD="$ws/build/firmware" native board > "$ws/log/firmware_build.out" 2>&1 \
+    || { tail -n 40 "$ws/log/firmware_build.out" >&2; die "firmware build failed (log/firmware_build.out)"; }
+phase_done "firmware build (native and Arduino Mega 2560)"
+
+# --- 6. environment script and the `furuta` command -------------------------------------------------
 pyver="$("$venv/bin/python" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')"
 cat > "$ws/env.sh" <<EOF
 # furuta_ws environment, written by tools/setup.sh. Source it: . env.sh
@@ -144,6 +159,8 @@ export LD_LIBRARY_PATH="$ws/install/lib:$venv/lib\${LD_LIBRARY_PATH:+:\$LD_LIBRA
 # Fast DDS is the only RMW the wheels ship; discovery stays on this machine (no multicast out).
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# The reference firmware's native build, which firmware_sim runs behind the simulated plant.
+export FURUTA_FIRMWARE_HOST="$ws/build/firmware/native/furuta_firmware_host"
 # A child must re-run the wheels' bootstrapper unless it inherits LD_LIBRARY_PATH as well.
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
 EOF

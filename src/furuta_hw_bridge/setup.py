@@ -25,6 +25,7 @@ setup(
             'hw_bridge = furuta_hw_bridge.hw_bridge_node:main',
             'device_emulator = furuta_hw_bridge.emulator:main',
             'frame_tool = furuta_hw_bridge.frame_tool:main',
+            'firmware_sim = furuta_hw_bridge.firmware_plant:main',
         ],
     },
 )

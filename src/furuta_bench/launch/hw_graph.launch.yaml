@@ -1,8 +1,11 @@
 # The hardware graph: hw_bridge on the interface board's serial port instead of plant_sim, with
 # observer, friction_estimator and controller in real time (docs/node_graph.md).
 #   ros2 launch furuta_bench hw_graph.launch.yaml port:=/dev/ttyUSB0 realtime_priority:=50
+#   ros2 launch furuta_bench hw_graph.launch.yaml port:=/dev/ttyACM0 baud:=1000000   # the reference firmware
 launch:
 - arg: {name: port, default: /dev/ttyUSB0, description: 'serial device of the interface board'}
+- arg: {name: baud, default: '921600', description: 'baud rate (the reference firmware: 1000000)'}
+- arg: {name: board, default: auto, description: 'thesis, encoder (the reference firmware) or auto: ask for its info frame'}
 - arg: {name: model, default: none, description: 'friction model of the estimator (furuta_friction.MODEL_NAMES)'}
 - arg: {name: sample_time, default: '0.002', description: 'the loop period [s]: the board sends a frame every period'}
 - arg: {name: realtime_priority, default: '0', description: 'SCHED_FIFO priority of every loop process, 1-99 (0: normal scheduling)'}
@@ -18,6 +21,8 @@ launch:
     on_exit: shutdown
     param:
     - {name: port, value: $(var port)}
+    - {name: baud, value: $(var baud)}
+    - {name: board, value: $(var board)}
     - {name: realtime_priority, value: $(var realtime_priority)}
 - include:
     file: $(find-pkg-share furuta_bench)/launch/loop.launch.yaml

@@ -69,9 +69,10 @@ def test_the_bench_includes_either_graph(graph: str, first: str, own_argument: s
 
 
 def test_the_hardware_graph_takes_the_port() -> None:
-    """Port and realtime_priority reach hw_bridge; the controller on wall time."""
-    plan = load('hw_graph.launch.yaml', port='/dev/ttyACM3', realtime_priority='50')
-    assert params(plan, 'hw_bridge') == {'port': '/dev/ttyACM3', 'realtime_priority': '50'}
+    """Port, baud, board and realtime_priority reach hw_bridge; the controller on wall time."""
+    plan = load('hw_graph.launch.yaml', port='/dev/ttyACM3', realtime_priority='50', baud='1000000')
+    assert params(plan, 'hw_bridge') == {'port': '/dev/ttyACM3', 'baud': '1000000', 'board': 'auto',
+                                         'realtime_priority': '50'}
     assert params(plan, 'controller')['use_sim_time'] == 'false'
 
 

@@ -28,6 +28,43 @@ Command frame, host -> device, 12 bytes::
      8     2     reserved        0
     10     2     crc             over bytes 2..9
 
+The frames above are the thesis-style board's (potentiometers for θ, analog velocities, a ±10 V
+amplifier input). An encoder board (the reference firmware, src/furuta_hw_bridge/firmware: two
+quadrature encoders and a DC motor on an H-bridge) adds four types:
+
+Encoder sensor frame, device -> host, 20 bytes::
+
+     0     2     sync            A5 5A
+     2     1     type            0x03
+     3     1     flags           as the sensor frame's
+     4     2     seq             uint16
+     6     4     arm_counts      int32, arm encoder counts (φ = 2π counts / arm_counts_per_rev)
+    10     4     pendulum_counts int32, pendulum encoder counts, counts_per_rev / 2 at power-up:
+                                 the board starts with the pendulum hanging, θ = π
+    14     4     device_time_us  uint32, device clock at the sample [µs] (wraps)
+    18     2     crc             over bytes 2..17
+
+Info request, host -> device, 6 bytes: sync, type 0x04, reserved 0, crc over bytes 2..3.
+
+Info frame, device -> host (the answer to an info request), 24 bytes::
+
+     0     2     sync            A5 5A
+     2     1     type            0x05
+     3     1     protocol        1
+     4     4     arm_counts_per_rev       uint32
+     8     4     pendulum_counts_per_rev  uint32
+    12     2     supply_mv       uint16, H-bridge supply voltage [mV]
+    14     1     fw_major        firmware version
+    15     1     fw_minor
+    16     1     fw_patch
+    17     1     reserved        0
+    18     2     watchdog_ms     uint16, the device's command watchdog [ms]
+    20     2     rate_hz         uint16, the device's sample rate [Hz]
+    22     2     crc             over bytes 2..21
+
+Voltage command, host -> device, 12 bytes: as the command frame, type 0x06, with ``voltage`` in
+mV (int16, ±32.767 V); the board turns it into PWM duty = voltage / supply voltage, clamped.
+
 The device zeroes its output when no valid command arrives for its watchdog period; the bridge
 zeroes its command when no valid sensor frame arrives for its own (both sides, issue: Node graph).
 """
@@ -36,13 +73,22 @@ from __future__ import annotations
 
 import binascii
 import dataclasses
+import math
 import struct
 
 SYNC = b'\xa5\x5a'
 TYPE_SENSOR = 0x01
 TYPE_COMMAND = 0x02
+TYPE_ENCODER_SENSOR = 0x03
+TYPE_INFO_REQUEST = 0x04
+TYPE_INFO = 0x05
+TYPE_VOLTAGE_COMMAND = 0x06
 SENSOR_LENGTH = 24
 COMMAND_LENGTH = 12
+ENCODER_SENSOR_LENGTH = 20
+INFO_REQUEST_LENGTH = 6
+INFO_LENGTH = 24
+PROTOCOL_VERSION = 1
 FULL_SCALE_COUNTS = 32767
 FULL_SCALE_VOLTS = 10.0
 
@@ -51,8 +97,13 @@ FLAG_ESTOP = 0x02
 FLAG_ENABLE = 0x01
 
 _SENSOR_BODY = struct.Struct('<BBHihhhhI')   # type .. device_time_us (bytes 2..21)
-_COMMAND_BODY = struct.Struct('<BBHhH')       # type .. reserved (bytes 2..9)
-_LENGTHS = {TYPE_SENSOR: SENSOR_LENGTH, TYPE_COMMAND: COMMAND_LENGTH}
+_COMMAND_BODY = struct.Struct('<BBHhH')       # type .. reserved (bytes 2..9), both command types
+_ENCODER_BODY = struct.Struct('<BBHiiI')      # type .. device_time_us (bytes 2..17)
+_INFO_REQUEST_BODY = struct.Struct('<BB')     # type, reserved
+_INFO_BODY = struct.Struct('<BBIIHBBBBHH')    # type .. rate_hz (bytes 2..21)
+_LENGTHS = {TYPE_SENSOR: SENSOR_LENGTH, TYPE_COMMAND: COMMAND_LENGTH,
+            TYPE_ENCODER_SENSOR: ENCODER_SENSOR_LENGTH, TYPE_INFO_REQUEST: INFO_REQUEST_LENGTH,
+            TYPE_INFO: INFO_LENGTH, TYPE_VOLTAGE_COMMAND: COMMAND_LENGTH}
 
 
 def crc16_ccitt(data: bytes) -> int:
@@ -95,9 +146,83 @@ class CommandFrame:
         return SYNC + body + struct.pack('<H', crc16_ccitt(body))
 
 
+def _framed(body: bytes) -> bytes:
+    return SYNC + body + struct.pack('<H', crc16_ccitt(body))
+
+
+@dataclasses.dataclass(frozen=True)
+class EncoderSensorFrame:
+    """Raw counts of one encoder-board sample (see the module docstring)."""
+
+    seq: int
+    arm_counts: int
+    pendulum_counts: int
+    device_time_us: int
+    flags: int = 0
+
+    def encode(self) -> bytes:
+        """Bytes of the frame, CRC included."""
+        return _framed(_ENCODER_BODY.pack(TYPE_ENCODER_SENSOR, self.flags, self.seq & 0xFFFF,
+                                          self.arm_counts, self.pendulum_counts,
+                                          self.device_time_us & 0xFFFFFFFF))
+
+
+@dataclasses.dataclass(frozen=True)
+class InfoRequestFrame:
+    """The host asks the board what it is (answered by an :class:`InfoFrame`)."""
+
+    def encode(self) -> bytes:
+        """Bytes of the frame, CRC included."""
+        return _framed(_INFO_REQUEST_BODY.pack(TYPE_INFO_REQUEST, 0))
+
+
+@dataclasses.dataclass(frozen=True)
+class InfoFrame:
+    """What an encoder board says of itself."""
+
+    arm_counts_per_rev: int
+    pendulum_counts_per_rev: int
+    supply_mv: int
+    firmware_version: tuple[int, int, int]
+    watchdog_ms: int
+    rate_hz: int
+    protocol: int = PROTOCOL_VERSION
+
+    def encode(self) -> bytes:
+        """Bytes of the frame, CRC included."""
+        return _framed(_INFO_BODY.pack(TYPE_INFO, self.protocol, self.arm_counts_per_rev,
+                                       self.pendulum_counts_per_rev, self.supply_mv,
+                                       *self.firmware_version, 0, self.watchdog_ms, self.rate_hz))
+
+
+@dataclasses.dataclass(frozen=True)
+class VoltageCommandFrame:
+    """Motor voltage command of an encoder board, in mV (±32767 mV)."""
+
+    seq: int
+    voltage_mv: int
+    flags: int = FLAG_ENABLE
+
+    def encode(self) -> bytes:
+        """Bytes of the frame, CRC included."""
+        return _framed(_COMMAND_BODY.pack(TYPE_VOLTAGE_COMMAND, self.flags, self.seq & 0xFFFF,
+                                          self.voltage_mv, 0))
+
+
+Frame = SensorFrame | CommandFrame | EncoderSensorFrame | InfoRequestFrame | InfoFrame | VoltageCommandFrame
+
+
+def volts_to_millivolts(volts: float, limit_v: float) -> int:
+    """Voltage command in mV, clamped to ±``limit_v`` and to the int16 range (non-finite: 0)."""
+    if not math.isfinite(volts):
+        return 0
+    limit_mv = min(32767.0, abs(limit_v) * 1e3)
+    return int(round(max(-limit_mv, min(limit_mv, volts * 1e3))))
+
+
 def volts_to_counts(volts: float) -> int:
     """ADC/DAC counts of a voltage, clamped to ±10 V (non-finite values give 0)."""
-    if volts != volts or volts in (float('inf'), float('-inf')):
+    if not math.isfinite(volts):
         return 0
     clamped = max(-FULL_SCALE_VOLTS, min(FULL_SCALE_VOLTS, volts))
     return int(round(clamped / FULL_SCALE_VOLTS * FULL_SCALE_COUNTS))
@@ -108,14 +233,15 @@ def counts_to_volts(counts: int) -> float:
     return counts / FULL_SCALE_COUNTS * FULL_SCALE_VOLTS
 
 
-def decode(frame: bytes) -> SensorFrame | CommandFrame:
+def decode(frame: bytes) -> Frame:
     """Decode one complete frame; raises ValueError naming what is wrong."""
     if len(frame) < 3 or frame[:2] != SYNC:
         raise ValueError(f'frame: does not start with sync A5 5A: {frame[:2].hex()}')
     ftype = frame[2]
     length = _LENGTHS.get(ftype)
     if length is None:
-        raise ValueError(f'frame type: 0x{ftype:02x} is neither sensor (0x01) nor command (0x02)')
+        known = ', '.join(f'0x{t:02x}' for t in _LENGTHS)
+        raise ValueError(f'frame type: 0x{ftype:02x} is none of {known}')
     if len(frame) != length:
         raise ValueError(f'frame length: {len(frame)} bytes, type 0x{ftype:02x} has {length}')
     body, (crc,) = frame[2:-2], struct.unpack('<H', frame[-2:])
@@ -124,8 +250,16 @@ def decode(frame: bytes) -> SensorFrame | CommandFrame:
     if ftype == TYPE_SENSOR:
         _, flags, seq, enc, p360, ptop, va, vp, t_us = _SENSOR_BODY.unpack(body)
         return SensorFrame(seq, enc, p360, ptop, va, vp, t_us, flags)
+    if ftype == TYPE_ENCODER_SENSOR:
+        _, flags, seq, arm, pendulum, t_us = _ENCODER_BODY.unpack(body)
+        return EncoderSensorFrame(seq, arm, pendulum, t_us, flags)
+    if ftype == TYPE_INFO_REQUEST:
+        return InfoRequestFrame()
+    if ftype == TYPE_INFO:
+        _, protocol, arm_cpr, pend_cpr, supply, major, minor, patch, _, wd_ms, rate = _INFO_BODY.unpack(body)
+        return InfoFrame(arm_cpr, pend_cpr, supply, (major, minor, patch), wd_ms, rate, protocol)
     _, flags, seq, volts, _ = _COMMAND_BODY.unpack(body)
-    return CommandFrame(seq, volts, flags)
+    return (VoltageCommandFrame if ftype == TYPE_VOLTAGE_COMMAND else CommandFrame)(seq, volts, flags)
 
 
 class FrameParser:
@@ -143,11 +277,11 @@ class FrameParser:
         self.bad_type = 0
         self.bytes_skipped = 0
 
-    def feed(self, data: bytes) -> list[SensorFrame | CommandFrame]:
+    def feed(self, data: bytes) -> list[Frame]:
         """Append ``data`` and return every complete valid frame in it, in order."""
         buf = self._buffer
         buf.extend(data)
-        out: list[SensorFrame | CommandFrame] = []
+        out: list[Frame] = []
         while True:
             start = buf.find(SYNC)
             if start < 0:

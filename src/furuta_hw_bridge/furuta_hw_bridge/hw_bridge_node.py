@@ -1,17 +1,19 @@
 """hw_bridge node: the topic contract against a real pendulum over a serial line (pyserial).
 
-Reads sensor frames (furuta_hw_bridge.frames), scales them (furuta_hw_bridge.scaling: encoder
-counts, θ potentiometer 360° / top / automatic, analog velocities) and publishes
-/furuta/measured_state; turns /furuta/arm_torque into command frames, u = k_u M clamped to
-±u_max volts, and publishes /furuta/applied_torque (what the clamped voltage asks of the motor).
+At start it asks the board what it is (``board``: an encoder board running the reference
+firmware answers with an info frame; a thesis-style board does not). Reads sensor frames
+(furuta_hw_bridge.frames), scales them (furuta_hw_bridge.scaling: encoder counts, θ potentiometer
+360° / top / automatic, analog velocities; or two encoders' counts) and publishes
+/furuta/measured_state; turns /furuta/arm_torque into command frames, u = k_u M (thesis board) or
+the DC motor's V = (R_m / k_t) M + k_m φ̇ (H-bridge) clamped to ±u_max volts, and publishes
+/furuta/applied_torque (what the clamped voltage asks of the motor).
 Watchdogs on both sides: the device zeroes its output when commands stop; the bridge sends zero
 when /furuta/arm_torque stops for ``watchdog_ms`` (an error on /furuta/status at once, until the
 next command) and reports a fault when sensor frames stop or the line is lost, latched until
-``~/clear_fault``. Frames with a bad CRC
-are counted and dropped; of several frames read at once only the newest is published (the rest
-are counted as skipped), so a backlog cannot turn into a standing delay. Those decisions are
-:class:`~furuta_hw_bridge.bridge.BridgeCore`'s; this node owns the port, its reader thread and
-the topics.
+``~/clear_fault``. Frames with a bad CRC are counted and dropped; of several frames read at once
+only the newest is published (the rest are counted as skipped), so a backlog cannot turn into a
+standing delay. Those decisions are :class:`~furuta_hw_bridge.bridge.BridgeCore`'s; this node
+owns the port, its reader thread and the topics.
 """
 
 from __future__ import annotations
@@ -24,9 +26,7 @@ from std_srvs.srv import Trigger
 
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
-    REALTIME_PRIORITY,
     ParameterSnapshot,
-    ParamSpec,
     StatePublisher,
     StatusPublisher,
     TorquePublisher,
@@ -34,22 +34,9 @@ from furuta_ros_support.ros_plumbing import (
     subscribe_raw,
 )
 
-from .bridge import BridgeCore, PortError, build_settings, open_with_retry
-from .frames import CommandFrame
-
-SPECS = [
-    ParamSpec('port', '/dev/ttyUSB0', 'serial device of the interface board'),
-    ParamSpec('port_wait_s', 10.0, 'wait this long for the port to appear (plugged in late, an '
-              'emulator starting beside the bridge) [s]', 0.0, 600.0),
-    ParamSpec('baud', 921600, 'baud rate', 9600, 12_000_000),
-    ParamSpec('theta_source', 'auto', 'θ potentiometer (appendix B.2.3)', choices=('360', 'top', 'auto')),
-    ParamSpec('watchdog_ms', 50.0, 'zero the command / report a fault after this silence [ms]',
-              1.0, 10000.0),
-    ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
-    ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
-    ParamSpec('encoder_counts_per_rev', 65536, 'arm encoder resolution', 1, 1 << 30),
-    REALTIME_PRIORITY,
-]
+from .bridge import BridgeCore, PortError, board_description, build_settings, open_with_retry, select_board
+from .frames import CommandFrame, VoltageCommandFrame
+from .ros_parameters import SPECS
 
 
 class HwBridgeNode(Node):
@@ -63,14 +50,18 @@ class HwBridgeNode(Node):
         try:
             self.port = open_with_retry(lambda: serial.Serial(values['port'], values['baud'], timeout=0.01),
                                         values['port'], values['port_wait_s'])
+            board = select_board(values['board'], self._read, self.port.write, values['info_wait_s'],
+                                 values['port'])
         except PortError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(1) from None
+        self.get_logger().info(board_description(board))
         self.port.reset_input_buffer()  # frames queued before we opened are history, not state
-        self.core = BridgeCore(values['theta_source'], int(values['watchdog_ms'] * 1e6))
+        self.core = BridgeCore(values['theta_source'], int(values['watchdog_ms'] * 1e6), board,
+                               int(values['velocity_window_ms'] * 1e3))
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
-        self._status = StatusPublisher(self, 'hw_bridge', self.port.port)
+        self._status = StatusPublisher(self, 'hw_bridge', f'{self.port.port}: {board_description(board)}')
         subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
         self._running = True
         self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
@@ -88,7 +79,7 @@ class HwBridgeNode(Node):
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _write(self, frame: CommandFrame) -> bool:
+    def _write(self, frame: CommandFrame | VoltageCommandFrame) -> bool:
         """One frame to the device; a lost line is a fault on the status, not a crash."""
         try:
             self.port.write(frame.encode())
@@ -106,10 +97,13 @@ class HwBridgeNode(Node):
     def _on_command(self, stamp: int, torque: float) -> None:
         self._send(torque, stamp, self._now())
 
+    def _read(self) -> bytes:
+        return self.port.read(max(1, self.port.in_waiting))
+
     def _read_loop(self) -> None:
         while self._running:
             try:
-                data = self.port.read(max(1, self.port.in_waiting))
+                data = self._read()
             except (serial.SerialException, OSError, TypeError):
                 if self._running:
                     self.get_logger().error('serial line lost')

@@ -6,6 +6,11 @@ format (furuta_hw_bridge.frames): a 65536-count arm encoder (resolution 9.6e-5 r
 of section 4.2.3), the 360° pendulum potentiometer over ±10 V for ±π, the upright potentiometer
 over ±10 V for ±60° (section 2.1), analog velocity channels of ±10 V for ±20 rad/s (arm) and
 ±50 rad/s (pendulum), and the motor input ±10 V with u = k_u M (section 4.1).
+
+An encoder board (the reference firmware) drives a DC motor through an H-bridge: a voltage, not a
+torque. There the bridge inverts the motor's steady-state equation (armature inductance left out,
+its time constant being far below the 1 ms period): M = k_t i and V = R_m i + k_m φ̇, so
+V = (R_m / k_t) M + k_m φ̇, where the thesis's amplifier had u = k_u M; R_m / k_t plays k_u's part.
 """
 
 from __future__ import annotations
@@ -29,6 +34,9 @@ class DeviceScaling:
     pendulum_velocity_rad_s_per_volt: float = 5.0
     k_u: float = 10.96
     u_max: float = 10.0
+    motor_r_ohm: float = 2.6            # H-bridge drive: armature resistance R_m [Ω]
+    motor_k_t_nm_per_a: float = 0.24    # torque constant k_t at the arm [Nm/A]
+    motor_k_m_v_s_per_rad: float = 0.24  # back-EMF constant k_m at the arm [V s/rad]
 
     def __post_init__(self) -> None:
         """Refuse non-positive scales, naming the field."""
@@ -47,6 +55,14 @@ class DeviceScaling:
         volts = self.k_u * torque_nm if math.isfinite(torque_nm) else 0.0
         volts = max(-self.u_max, min(self.u_max, volts))
         return volts_to_counts(volts), volts
+
+    def hbridge_volts(self, torque_nm: float, phi_dot: float) -> float:
+        """Motor voltage for a torque at arm speed ``phi_dot``: V = (R_m / k_t) M + k_m φ̇ [V]."""
+        return self.motor_r_ohm / self.motor_k_t_nm_per_a * torque_nm + self.motor_k_m_v_s_per_rad * phi_dot
+
+    def hbridge_torque(self, volts: float, phi_dot: float) -> float:
+        """Motor torque of a voltage at arm speed ``phi_dot``: M = k_t (V - k_m φ̇) / R_m [Nm]."""
+        return self.motor_k_t_nm_per_a * (volts - self.motor_k_m_v_s_per_rad * phi_dot) / self.motor_r_ohm
 
     def command_to_torque(self, counts: int) -> float:
         """Motor torque of DAC counts (the device side), M = u / k_u."""

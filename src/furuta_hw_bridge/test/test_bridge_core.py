@@ -2,13 +2,33 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from furuta_hw_bridge.bridge import BridgeCore, PortError, build_settings, open_with_retry
-from furuta_hw_bridge.frames import FLAG_WATCHDOG, SensorFrame
+from furuta_hw_bridge.bridge import (
+    BridgeCore,
+    PortError,
+    build_settings,
+    identify_board,
+    open_with_retry,
+    select_board,
+)
+from furuta_hw_bridge.frames import (
+    FLAG_ESTOP,
+    FLAG_WATCHDOG,
+    EncoderSensorFrame,
+    InfoFrame,
+    InfoRequestFrame,
+    SensorFrame,
+    VoltageCommandFrame,
+    decode,
+)
+from furuta_hw_bridge.ros_parameters import SPECS
 
-SCALING = build_settings({'k_u': 10.96, 'u_max': 10.0, 'encoder_counts_per_rev': 4096})
+DEFAULTS = {s.name: s.default for s in SPECS}
+SCALING = build_settings({**DEFAULTS, 'encoder_counts_per_rev': 4096})
 MS = 1_000_000
 
 
@@ -111,3 +131,121 @@ def test_a_late_port_is_waited_for_within_port_wait_s(fail_times: int, wait_s: f
                            rf"port_wait_s = {wait_s:g} s: .*No such file"):
             open_with_retry(open_port, '/dev/ttyX', wait_s, clock=lambda: clock.now, sleep=clock.sleep)
         assert len(calls) == 1 + round(wait_s / 0.1) and clock.now <= wait_s + 1e-9
+
+
+BOARD = InfoFrame(arm_counts_per_rev=4000, pendulum_counts_per_rev=2000, supply_mv=12000,
+                  firmware_version=(1, 0, 0), watchdog_ms=50, rate_hz=1000)
+
+
+def test_encoder_board_angles_and_speeds_over_the_velocity_window() -> None:
+    """Counts to angles (θ = π at cpr / 2); speeds from the counts' difference over 5 ms.
+
+    Of device time, every frame of a read counted for it, across the device clock's wrap.
+    """
+    core = BridgeCore('360', 50 * MS, BOARD, velocity_window_us=5000)
+    t0 = (1 << 32) - 3000  # wraps 3 ms in
+    frames = [EncoderSensorFrame(k, 10 * k, 1000 + 4 * k, (t0 + 1000 * k) & 0xFFFFFFFF) for k in range(8)]
+    x = core.newest_state(b''.join(f.encode() for f in frames[:3]), SCALING, 0)  # 2 ms of history
+    np.testing.assert_allclose(x, [20 * 2 * np.pi / 4000, 10 * 2 * np.pi / 4000 / 1e-3,
+                                   1008 * 2 * np.pi / 2000, 4 * 2 * np.pi / 2000 / 1e-3])
+    x = core.newest_state(b''.join(f.encode() for f in frames[3:]), SCALING, 0)
+    assert core.frames_skipped == 2 + 4
+    np.testing.assert_allclose(x[1], 50 * 2 * np.pi / 4000 / 5e-3)  # frames 2 .. 7: 5 ms
+    np.testing.assert_allclose(x[2], np.pi + 28 * 2 * np.pi / 2000)
+    assert core.newest_state(frame(9, 0), SCALING, 0) is None  # a thesis frame is not this board's
+
+
+def test_encoder_board_commands_are_motor_volts_with_back_emf() -> None:
+    """V = (R_m / k_t) M + k_m φ̇ in mV, clamped to the supply and u_max.
+
+    The torque reported is what the clamped voltage gives at that speed; NaN asks 0 V.
+    """
+    core = BridgeCore('360', 50 * MS, BOARD, velocity_window_us=1000)
+    s = build_settings({**DEFAULTS, 'u_max': 30.0})
+    two = EncoderSensorFrame(0, 0, 1000, 0).encode() + EncoderSensorFrame(1, 4, 1000, 1000).encode()
+    core.newest_state(two, s, 0)
+    phi_dot = 4 * 2 * np.pi / 4000 / 1e-3
+    frame_, applied = core.command(0.1, s)
+    volts = s.motor_r_ohm / s.motor_k_t_nm_per_a * 0.1 + s.motor_k_m_v_s_per_rad * phi_dot
+    assert isinstance(frame_, VoltageCommandFrame) and frame_.voltage_mv == round(volts * 1e3)
+    np.testing.assert_allclose(applied, 0.1, atol=1e-4)
+    frame_, applied = core.command(10.0, s)
+    assert frame_.voltage_mv == 12000  # the supply
+    np.testing.assert_allclose(applied, s.motor_k_t_nm_per_a * (12.0 - s.motor_k_m_v_s_per_rad * phi_dot)
+                               / s.motor_r_ohm)
+    assert core.command(10.0, build_settings({**DEFAULTS, 'u_max': 5.0}))[0].voltage_mv == 5000
+    assert core.command(float('nan'), s)[0].voltage_mv == 0
+    assert isinstance(core.zero_frame(), VoltageCommandFrame) and core.zero_frame().voltage_mv == 0
+
+
+def test_the_estop_flag_is_reported() -> None:
+    """The board's e-stop flag shows as a fault on the status while it is set."""
+    core = BridgeCore('360', 50 * MS, BOARD)
+    core.newest_state(EncoderSensorFrame(1, 0, 0, 0, FLAG_ESTOP).encode(), SCALING, 0)
+    assert 'device e-stop pressed: output zero' in core.status()[0]
+
+
+class FakeBoard:
+    """A port for identify_board: answers the n-th info request, or sends thesis frames."""
+
+    def __init__(self, clock: FakeClock, answer_at: int | None, thesis: bool = False) -> None:
+        self.clock, self.answer_at, self.thesis = clock, answer_at, thesis
+        self.requests = 0
+        self.pending = b''
+
+    def write(self, data: bytes) -> None:
+        """An info request; the answer waits for the next read."""
+        assert decode(data) == InfoRequestFrame()
+        self.requests += 1
+        if self.requests == self.answer_at:
+            self.pending += BOARD.encode()
+
+    def read(self) -> bytes:
+        """What arrived in one serial timeout."""
+        self.clock.sleep(0.01)  # a serial read's timeout
+        out, self.pending = self.pending, b''
+        return out + (frame(0, 0) if self.thesis else b'')
+
+
+@pytest.mark.parametrize('answer_at, thesis, expected, within_s', [
+    (1, False, BOARD, 0.02),     # answers the first request
+    (12, False, BOARD, 1.2),     # misses 11 (an Arduino in its bootloader): asked every 0.1 s
+    (None, False, None, 3.0),    # never answers: thesis-style after info_wait_s
+    (None, True, None, 0.1),     # thesis sensor frames: thesis-style after ten of them
+])
+def test_the_board_is_identified_by_its_info_frame(answer_at, thesis, expected, within_s) -> None:
+    """identify_board asks every 0.1 s until an info frame comes or info_wait_s is over."""
+    clock = FakeClock()
+    board = FakeBoard(clock, answer_at, thesis)
+    assert identify_board(board.read, board.write, 3.0, clock=lambda: clock.now) == expected
+    assert clock.now <= within_s + 0.01 + 1e-9  # plus the read under way at the deadline
+
+
+def test_another_protocol_version_is_refused() -> None:
+    """An info frame of protocol 2 is an error naming both versions."""
+    clock = FakeClock()
+    answer = dataclasses.replace(BOARD, protocol=2).encode()
+    with pytest.raises(ValueError, match='board protocol: 2, this bridge speaks 1'):
+        identify_board(lambda: answer, lambda _: None, 1.0, clock=lambda: clock.now)
+
+
+def test_select_board_follows_the_board_parameter() -> None:
+    """select_board follows the board parameter; refusals are PortErrors naming the port.
+
+    thesis asks nothing; encoder without an answer and another protocol are refused; auto
+    without an answer is the thesis board.
+    """
+    clock = FakeClock()
+
+    def silent() -> bytes:
+        clock.sleep(0.01)
+        return b''
+
+    asked: list[bytes] = []
+    assert select_board('thesis', silent, asked.append, 3.0, '/dev/ttyACM0') is None and not asked
+    with pytest.raises(PortError, match=r"board = encoder: no info frame from '/dev/ttyACM0' within "
+                       r"info_wait_s = 0.5 s"):
+        select_board('encoder', silent, asked.append, 0.5, '/dev/ttyACM0')
+    answer = dataclasses.replace(BOARD, protocol=2).encode()
+    with pytest.raises(PortError, match=r"port = '/dev/ttyACM0': board protocol: 2"):
+        select_board('auto', lambda: answer, asked.append, 0.5, '/dev/ttyACM0')

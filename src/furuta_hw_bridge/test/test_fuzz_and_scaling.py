@@ -9,7 +9,17 @@ import tty
 import pytest
 
 from furuta_hw_bridge.emulator import DeviceEmulator
-from furuta_hw_bridge.frames import FLAG_ENABLE, FLAG_WATCHDOG, CommandFrame, FrameParser, SensorFrame
+from furuta_hw_bridge.frames import (
+    FLAG_ENABLE,
+    FLAG_WATCHDOG,
+    CommandFrame,
+    EncoderSensorFrame,
+    FrameParser,
+    InfoFrame,
+    InfoRequestFrame,
+    SensorFrame,
+    VoltageCommandFrame,
+)
 from furuta_hw_bridge.scaling import DeviceScaling, ThetaSelector
 
 
@@ -84,7 +94,7 @@ def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
     for k in range(50, 100):  # no more commands
         emulator.step(now + k * 1e-3)
     frames = parser.feed(os.read(slave, 65536))
-    assert frames[-1].flags & FLAG_WATCHDOG and emulator.counts == 0
+    assert frames[-1].flags & FLAG_WATCHDOG and emulator.volts == 0.0
     # the first period more than 20 ms after the last command (at 49 ms) zeroed it, and said so
     assert len(trips) == 1 and 0.020 <= trips[0] <= 0.021 + 1e-9, trips
     moved = emulator.plant.state[0]
@@ -94,5 +104,45 @@ def test_emulator_over_a_pty_applies_commands_and_trips_its_watchdog() -> None:
     assert tuple(emulator.plant.state) == (0.0, 0.0, math.pi, 0.0) and emulator.commands_received == 0
     emulator.step(now + 0.101)
     assert tuple(emulator.plant.state) == (0.0, 0.0, math.pi, 0.0)  # held: no command since
+    os.close(master)
+    os.close(slave)
+
+
+def test_the_emulator_plays_an_encoder_board_as_the_firmware_does() -> None:
+    """--board encoder answers info requests, counts as the firmware and drives a DC motor.
+
+    The info frame follows the period's sensor frame, the counts read θ = π hanging (cpr / 2),
+    and 6 V on a 12 V supply is M = k_t (V - k_m φ̇) / R_m: the arm turns positive.
+    """
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    emulator = DeviceEmulator(master, rate_hz=1000, watchdog=0.05, x0=(0.0, 0.0, math.pi, 0.0),
+                              release_after=1, board='encoder')
+    os.set_blocking(slave, False)
+    parser = FrameParser()
+    os.write(slave, InfoRequestFrame().encode())
+    time.sleep(0.002)
+    emulator.step(0.0)
+    time.sleep(0.002)
+    sensor, info = parser.feed(os.read(slave, 4096))
+    assert isinstance(info, InfoFrame) and info.arm_counts_per_rev == 4096 and info.watchdog_ms == 50
+    assert (sensor.arm_counts, sensor.pendulum_counts, sensor.flags) == (0, 2048, FLAG_WATCHDOG)
+    os.write(slave, VoltageCommandFrame(1, 6000).encode())
+    time.sleep(0.002)
+    emulator.step(0.001)
+    s = emulator.scaling
+    phi_dot = emulator.plant.state[1]  # one period of motion: the back-EMF is there already
+    assert 0 < phi_dot < 1.0
+    assert emulator.torque() == pytest.approx(s.motor_k_t_nm_per_a * (6.0 - s.motor_k_m_v_s_per_rad * phi_dot)
+                                              / s.motor_r_ohm, rel=1e-9)
+    for k in range(2, 40):
+        os.write(slave, VoltageCommandFrame(k, 6000).encode())
+        time.sleep(0.0005)
+        emulator.step(k * 1e-3)
+    time.sleep(0.002)
+    frames = [f for f in parser.feed(os.read(slave, 65536)) if isinstance(f, EncoderSensorFrame)]
+    assert frames[-1].arm_counts > 0 and not frames[-1].flags & FLAG_WATCHDOG
+    with pytest.raises(ValueError, match="board = 'usb': must be 'thesis' or 'encoder'"):
+        DeviceEmulator(master, board='usb')
     os.close(master)
     os.close(slave)

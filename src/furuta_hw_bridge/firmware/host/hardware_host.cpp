@@ -1,0 +1,115 @@
+#include "hardware_host.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <termios.h>
+#include <unistd.h>
+
+namespace furuta {
+
+namespace {
+
+bool read_exactly(int fd, uint8_t* out, size_t n) {
+  size_t got = 0;
+  while (got < n) {
+    const ssize_t r = read(fd, out + got, n - got);
+    if (r == 0) return false;
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    got += static_cast<size_t>(r);
+  }
+  return true;
+}
+
+bool write_exactly(int fd, const uint8_t* data, size_t n) {
+  size_t done = 0;
+  while (done < n) {
+    const ssize_t w = write(fd, data + done, n - done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    done += static_cast<size_t>(w);
+  }
+  return true;
+}
+
+uint32_t le32(const uint8_t* p) {
+  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
+         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
+}
+
+[[noreturn]] void fail(const char* what) {
+  fprintf(stderr, "furuta_firmware_host: %s: %s\n", what, strerror(errno));
+  exit(2);
+}
+
+}  // namespace
+
+HostHardware::HostHardware(const char* link_path) {
+  master_ = posix_openpt(O_RDWR | O_NOCTTY);
+  if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) fail("posix_openpt");
+  const char* name = ptsname(master_);
+  if (name == nullptr) fail("ptsname");
+  snprintf(device_path_, sizeof device_path_, "%s", name);
+  slave_ = open(device_path_, O_RDWR | O_NOCTTY);
+  if (slave_ < 0) fail(device_path_);
+  termios tio;
+  if (tcgetattr(slave_, &tio) != 0) fail("tcgetattr");
+  cfmakeraw(&tio);
+  if (tcsetattr(slave_, TCSANOW, &tio) != 0) fail("tcsetattr");
+  fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
+  if (link_path != nullptr && link_path[0] != '\0') {
+    unlink(link_path);
+    if (symlink(device_path_, link_path) != 0) fail(link_path);
+  }
+}
+
+HostHardware::~HostHardware() {
+  if (slave_ >= 0) close(slave_);
+  if (master_ >= 0) close(master_);
+}
+
+bool HostHardware::read_inputs() {
+  uint8_t record[13];
+  if (!read_exactly(STDIN_FILENO, record, sizeof record)) return false;
+  inputs_.t_us = le32(record);
+  inputs_.arm_counts = static_cast<int32_t>(le32(record + 4));
+  inputs_.pendulum_counts = static_cast<int32_t>(le32(record + 8));
+  inputs_.estop = record[12];
+  return true;
+}
+
+bool HostHardware::write_output() {
+  uint8_t record[5];
+  memcpy(record, &duty_, 4);  // IEEE float, little endian on every host this builds on
+  record[4] = enabled_ ? 1 : 0;
+  return write_exactly(STDOUT_FILENO, record, sizeof record);
+}
+
+void HostHardware::set_output(float duty, bool enabled) {
+  duty_ = duty;
+  enabled_ = enabled;
+}
+
+int HostHardware::serial_read() {
+  if (rx_next_ == rx_size_) {
+    const ssize_t r = read(master_, rx_, sizeof rx_);
+    if (r <= 0) return -1;  // nothing waiting (EAGAIN), or no one on the other end yet (EIO)
+    rx_size_ = static_cast<size_t>(r);
+    rx_next_ = 0;
+  }
+  return rx_[rx_next_++];
+}
+
+size_t HostHardware::serial_write(const uint8_t* data, size_t length) {
+  const ssize_t w = write(master_, data, length);
+  return w < 0 ? 0 : static_cast<size_t>(w);  // a full line drops frames, as a board's does
+}
+
+}  // namespace furuta

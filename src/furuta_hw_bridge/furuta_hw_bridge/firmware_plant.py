@@ -1,0 +1,191 @@
+"""``firmware_sim``: the reference firmware, built natively, with the project's plant behind it.
+
+The native build of src/furuta_hw_bridge/firmware (``furuta_firmware_host``; ``make setup``
+builds it into build/firmware/native/ and env.sh names it in ``FURUTA_FIRMWARE_HOST``) is the
+firmware's own logic over a host hardware layer: its serial port is a pseudo-terminal that
+hw_bridge opens as the board's USB port, and its clock, encoder counters and e-stop come from
+this process, one record per device period (the layout is in host/hardware_host.h). Here the
+plant (FurutaPlant, as plant_sim's and device_emulator's) turns the firmware's H-bridge output
+into torque by the DC motor's equation, M = k_t (V - k_m φ̇) / R_m with V = duty x supply (no
+torque while the output is disabled: the motor coasts), and the state into the counters of
+encoders that powered up at φ = 0 with the pendulum hanging. No second plant in C++.
+
+As device_emulator, the pendulum is held at its initial state until the firmware's output has
+been enabled (valid commands coming) for ``--release-after`` periods; SIGUSR1 puts it back and
+holds it again; SIGUSR2 presses or releases the e-stop.
+
+    ros2 run furuta_hw_bridge firmware_sim --link /tmp/furuta_tty   # prints the device path
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import pathlib
+import signal
+import struct
+import subprocess
+import sys
+from collections.abc import Callable
+
+from furuta_ros_support.realtime import freeze_startup_objects, set_fifo_priority
+
+from .emulator import PacedPlant, encoder_counts
+from .scaling import DeviceScaling
+
+FIRMWARE_ENV = 'FURUTA_FIRMWARE_HOST'
+_INPUTS = struct.Struct('<IiiB')  # t_us, arm counts, pendulum counts, e-stop
+_OUTPUT = struct.Struct('<fB')    # duty, enabled
+
+
+class FirmwareError(RuntimeError):
+    """The native firmware could not be started or stopped answering."""
+
+
+class FirmwareProcess:
+    """The native firmware as a child process: one record in and one out per device period."""
+
+    def __init__(self, binary: str, *, rate_hz: int = 1000, watchdog_ms: int = 50,
+                 supply_mv: int = 12000, arm_cpr: int = 4096, pendulum_cpr: int = 4096,
+                 link: str = '') -> None:
+        if not binary or not os.access(binary, os.X_OK):
+            raise FirmwareError(f'firmware = {binary!r}: not an executable; build it with `make setup` '
+                                f'(or make -C src/furuta_hw_bridge/firmware native) and name it in '
+                                f'{FIRMWARE_ENV} or --firmware')
+        self.config = {'rate_hz': rate_hz, 'watchdog_ms': watchdog_ms, 'supply_mv': supply_mv,
+                       'arm_cpr': arm_cpr, 'pendulum_cpr': pendulum_cpr}
+        args = [binary] + [a for k, v in self.config.items() for a in (f'--{k.replace("_", "-")}', str(v))]
+        if link:
+            args += ['--link', link]
+        # a session of its own: a Ctrl-C to this process group must not kill it before its
+        # report; it ends when its input does, this process's death included
+        self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, bufsize=0, start_new_session=True)
+        self.device = self.proc.stderr.readline().decode().strip()
+        if not self.device.startswith('/dev/'):
+            self.proc.kill()
+            raise FirmwareError(f'{binary}: {self.device or "no device path"} '
+                                f'{self.proc.stderr.read().decode().strip()}')
+
+    def period(self, t_us: int, arm_counts: int, pendulum_counts: int, estop: bool = False
+               ) -> tuple[float, bool]:
+        """One device period at ``t_us``: the H-bridge's duty in [-1, 1] and whether it drives."""
+        os.write(self.proc.stdin.fileno(), _INPUTS.pack(t_us & 0xFFFFFFFF, arm_counts, pendulum_counts,
+                                                        int(estop)))
+        data = b''
+        while len(data) < _OUTPUT.size:
+            chunk = os.read(self.proc.stdout.fileno(), _OUTPUT.size - len(data))
+            if not chunk:
+                raise FirmwareError(f'firmware exited with {self.proc.wait()}: '
+                                    f'{self.proc.stderr.read().decode().strip()}')
+            data += chunk
+        duty, enabled = _OUTPUT.unpack(data)
+        return duty, bool(enabled)
+
+    def close(self) -> str:
+        """Stop the firmware (end of its input); its one-line report."""
+        self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        return self.proc.stderr.read().decode().strip()
+
+
+class FirmwarePlant(PacedPlant):
+    """The plant behind the native firmware, in real time at the firmware's rate."""
+
+    report_name = 'firmware_sim'
+
+    def __init__(self, firmware: FirmwareProcess, *, x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0),
+                 release_after: int = 100, scaling: DeviceScaling | None = None,
+                 on_release: Callable[[], None] | None = None,
+                 on_trip: Callable[[float], None] | None = None) -> None:
+        super().__init__(rate_hz=firmware.config['rate_hz'], x0=x0, release_after=release_after,
+                         scaling=scaling, on_release=on_release, on_trip=on_trip)
+        self.firmware = firmware
+        self.supply_v = firmware.config['supply_mv'] / 1e3
+        self.estop = False
+        self.duty, self.enabled = 0.0, False
+        self._last_enabled = -math.inf
+
+    def torque(self) -> float:
+        """The DC motor's torque at the firmware's output; none while the output is disabled."""
+        if not self.enabled:
+            return 0.0
+        return self.scaling.hbridge_torque(self.duty * self.supply_v, self.plant.state[1])
+
+    def device_period(self, now: float) -> None:
+        """One firmware period: counters and clock in, H-bridge output out, the plant advanced."""
+        c = self.firmware.config
+        arm, pendulum = encoder_counts(self.plant.state, c['arm_cpr'], c['pendulum_cpr'])
+        # the device's clock is this loop's period grid: one record, one firmware period
+        t_us = int(round(self.periods * self.period * 1e6))
+        self.duty, self.enabled = self.firmware.period(t_us, arm, pendulum, self.estop)
+        if self.enabled:
+            if self.released:
+                self.longest_command_gap_s = max(self.longest_command_gap_s, now - self._last_enabled)
+            self._last_enabled = now
+            self.count_command()
+        self.note_output(not self.enabled, now - self._last_enabled)
+        if self.released:
+            self.plant.advance(self.torque(), self.period)
+
+
+def _stop(*_: object) -> None:
+    """SIGTERM ends the run as Ctrl-C does: with the reports, the firmware stopped."""
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Start the native firmware, publish its pty, run the plant behind it until interrupted."""
+    parser = argparse.ArgumentParser(prog='firmware_sim', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--firmware', default=os.environ.get(FIRMWARE_ENV, ''),
+                        help=f'the native build (default: ${FIRMWARE_ENV})')
+    parser.add_argument('--rate', type=int, default=1000, help='device rate [Hz]')
+    parser.add_argument('--watchdog-ms', type=int, default=50, help='the firmware\'s command watchdog [ms]')
+    parser.add_argument('--supply-mv', type=int, default=12000, help='H-bridge supply [mV]')
+    parser.add_argument('--counts-per-rev', type=int, default=4096, help='both encoders, x4 decoded')
+    parser.add_argument('--theta0', type=float, default=0.1, help='initial θ [rad] (held there)')
+    parser.add_argument('--link', default='', help='create a symlink to the device at this path')
+    parser.add_argument('--release-after', type=int, default=100,
+                        help='hold the pendulum until the output was enabled this many periods')
+    parser.add_argument('--realtime-priority', type=int, default=0, help='SCHED_FIFO priority 1-99')
+    args = parser.parse_args(argv)
+    try:
+        report = set_fifo_priority(args.realtime_priority)
+        firmware = FirmwareProcess(args.firmware, rate_hz=args.rate, watchdog_ms=args.watchdog_ms,
+                                   supply_mv=args.supply_mv, arm_cpr=args.counts_per_rev,
+                                   pendulum_cpr=args.counts_per_rev, link=args.link)
+    except (ValueError, FirmwareError) as exc:
+        parser.error(str(exc))
+    # the first line, always: callers read the device from it; 'released' follows at the release
+    print(firmware.device, flush=True)
+    if report.refused:
+        print(f'firmware_sim: {report.message()}', file=sys.stderr)
+    plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
+                          on_release=lambda: print('released', flush=True),
+                          on_trip=lambda _: print('output disabled by the firmware (its watchdog or '
+                                                  'the e-stop)', flush=True))
+    signal.signal(signal.SIGUSR1, lambda *_: setattr(plant, 'reset_requested', True))
+    signal.signal(signal.SIGUSR2, lambda *_: setattr(plant, 'estop', not plant.estop))
+    signal.signal(signal.SIGTERM, _stop)
+    freeze_startup_objects()
+    try:
+        plant.run()
+    except KeyboardInterrupt:
+        pass
+    except FirmwareError as exc:  # the firmware died: say so, the plant's report follows
+        print(f'firmware_sim: {exc}', file=sys.stderr)
+    print(plant.timing_report(), flush=True)
+    print(firmware.close(), flush=True)
+    if args.link:
+        pathlib.Path(args.link).unlink(missing_ok=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,368 @@
+"""The reference firmware's native build against frames.py and the plant: codec, watchdog, e-stop.
+
+The native build (``make setup`` writes it; env.sh names it in FURUTA_FIRMWARE_HOST) is the
+firmware's own logic (firmware/src) over the host hardware layer, so what is checked here is
+what runs on the board, but for its hardware layer. Random inputs come from fixed seeds: a
+CRC-16 lets a random 16-bit pattern through once in 65536, so a stream with thousands of damaged
+frames may by chance hold one that passes; with a fixed seed that outcome is the same every
+run, and the firmware must then agree with frames.py on it too.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import random
+import subprocess
+import time
+import tty
+
+import numpy as np
+import pytest
+
+from furuta_hw_bridge.bridge import BridgeCore, build_settings
+from furuta_hw_bridge.emulator import encoder_counts
+from furuta_hw_bridge.firmware_plant import FIRMWARE_ENV, FirmwareError, FirmwareProcess
+from furuta_hw_bridge.frames import (
+    FLAG_ESTOP,
+    FLAG_WATCHDOG,
+    CommandFrame,
+    EncoderSensorFrame,
+    FrameParser,
+    InfoFrame,
+    InfoRequestFrame,
+    VoltageCommandFrame,
+    decode,
+)
+from furuta_hw_bridge.ros_parameters import SPECS
+
+N_FRAMES = 100_000
+MAX_FRAME = 24  # bytes, the longest frame type
+
+
+@pytest.fixture(scope='module')
+def firmware() -> str:
+    """Path of the native build; a missing one fails (the suite's setup builds it)."""
+    path = os.environ.get(FIRMWARE_ENV, '')
+    assert path and os.access(path, os.X_OK), f'{FIRMWARE_ENV} = {path!r}: run `make setup` first'
+    return path
+
+
+def codec(firmware: str, requests: list[str]) -> list[str]:
+    """Answers of ``furuta_firmware_host --codec`` to the request lines."""
+    out = subprocess.run([firmware, '--codec'], input='\n'.join(requests) + '\n', capture_output=True,
+                         text=True, check=True, timeout=120)
+    return out.stdout.splitlines()
+
+
+def random_device_frame(rng: random.Random) -> EncoderSensorFrame | InfoFrame:
+    """A random frame the board sends: 80 % sensor frames, 20 % info frames."""
+    if rng.random() < 0.8:
+        return EncoderSensorFrame(rng.randrange(1 << 16), rng.randrange(-(1 << 31), 1 << 31),
+                                  rng.randrange(-(1 << 31), 1 << 31), rng.randrange(1 << 32),
+                                  rng.randrange(256))
+    return InfoFrame(rng.randrange(1 << 32), rng.randrange(1 << 32), rng.randrange(1 << 16),
+                     (rng.randrange(256), rng.randrange(256), rng.randrange(256)),
+                     rng.randrange(1 << 16), rng.randrange(1 << 16))
+
+
+def random_host_frame(rng: random.Random) -> CommandFrame | VoltageCommandFrame | InfoRequestFrame:
+    """A random frame the bridge sends: info requests, thesis commands and voltage commands."""
+    kind = rng.random()
+    if kind < 0.1:
+        return InfoRequestFrame()
+    cls = CommandFrame if kind < 0.4 else VoltageCommandFrame
+    return cls(rng.randrange(1 << 16), rng.randrange(-32768, 32768), rng.randrange(256))
+
+
+def test_the_firmware_encodes_every_device_frame_as_frames_py(firmware: str) -> None:
+    """1e5 random encoder sensor and info frames: the firmware's bytes are frames.py's."""
+    rng = random.Random(18)
+    frames = [random_device_frame(rng) for _ in range(N_FRAMES)]
+    requests = [(f'S {f.flags} {f.seq} {f.arm_counts} {f.pendulum_counts} {f.device_time_us}'
+                 if isinstance(f, EncoderSensorFrame) else
+                 f'I {f.arm_counts_per_rev} {f.pendulum_counts_per_rev} {f.supply_mv} '
+                 f'{" ".join(map(str, f.firmware_version))} {f.watchdog_ms} {f.rate_hz}') for f in frames]
+    answers = codec(firmware, requests)
+    assert len(answers) == N_FRAMES
+    mismatched = [(f, a) for f, a in zip(frames, answers, strict=True) if bytes.fromhex(a[2:]) != f.encode()]
+    assert not mismatched, mismatched[:3]
+    assert all(decode(bytes.fromhex(a[2:])) == f for f, a in zip(frames[:1000], answers[:1000], strict=True))
+
+
+def parse_answers(lines: list[str]) -> tuple[list[bytes], list[tuple[int, ...]], tuple[int, ...]]:
+    """Accepted frames, decoded host frames and the counters of one ``P`` request's answer."""
+    accepted = [bytes.fromhex(x[2:]) for x in lines if x.startswith('F ')]
+    host = [tuple(map(int, x[2:].split())) for x in lines if x.startswith('H ')]
+    counters = tuple(map(int, lines[-1][2:].split()))
+    return accepted, host, counters
+
+
+def parse_streams(answers: list[str]) -> list[tuple[list[bytes], list[tuple[int, ...]], tuple[int, ...]]]:
+    """The answers to several ``P`` requests, split at their counter lines and parsed."""
+    chunks, chunk = [], []
+    for line in answers:
+        chunk.append(line)
+        if line.startswith('C '):
+            chunks.append(parse_answers(chunk))
+            chunk = []
+    return chunks
+
+
+def test_the_firmware_decodes_every_host_frame_as_frames_py(firmware: str) -> None:
+    """1e5 random host frames in 100 streams: the firmware reads the fields frames.py wrote.
+
+    Command, voltage command and info request frames, every one accepted.
+    """
+    rng = random.Random(1818)
+    streams = [[random_host_frame(rng) for _ in range(N_FRAMES // 100)] for _ in range(100)]
+    chunks = parse_streams(codec(firmware, ['P ' + b''.join(f.encode() for f in s).hex() for s in streams]))
+    assert len(chunks) == 100
+    for frames, (accepted, host, counters) in zip(streams, chunks, strict=True):
+        assert accepted == [f.encode() for f in frames]
+        assert counters == (len(frames), 0, 0, 0)
+        expected = [(4, 0, 0, 0) if isinstance(f, InfoRequestFrame) else
+                    (2 if isinstance(f, CommandFrame) else 6, f.flags, f.seq,
+                     f.voltage if isinstance(f, CommandFrame) else f.voltage_mv) for f in frames]
+        assert host == expected
+
+
+def damaged_stream(rng: random.Random, n_frames: int) -> tuple[bytes, int]:
+    """Frames with damage between and inside them; returns the bytes and how many are intact."""
+    out, intact = bytearray(), 0
+    for _ in range(n_frames):
+        frame = bytearray(random_host_frame(rng).encode() if rng.random() < 0.5
+                          else random_device_frame(rng).encode())
+        damage = rng.random()
+        if damage < 0.15:  # one byte changed: a CRC-16 catches every error burst of 16 bits or less
+            i = rng.randrange(len(frame))
+            frame[i] ^= rng.randrange(1, 256)
+        elif damage < 0.3:  # cut short: the next frame's bytes complete it
+            del frame[rng.randrange(1, len(frame)):]
+        elif damage < 0.4:  # zeroed from somewhere on
+            i = rng.randrange(2, len(frame))
+            frame[i:] = bytes(len(frame) - i)
+        else:
+            intact += 1
+        out += frame
+        if rng.random() < 0.1:  # garbage between frames, sync bytes included
+            out += bytes(rng.choice((0xA5, 0x5A, rng.randrange(256))) for _ in range(rng.randrange(1, 8)))
+    # the line goes on: bytes after the last frame let a parser decide on a frame cut short
+    # there, which waits for as many bytes as its type says
+    return bytes(out) + bytes(2 * MAX_FRAME), intact
+
+
+def test_crc_and_length_errors_are_refused_as_frames_py_refuses_them(firmware: str) -> None:
+    """Damaged streams: the firmware accepts and counts exactly what frames.FrameParser does.
+
+    200 streams of 100 frames, 40 % damaged (a changed byte, cut short, zeroed) with garbage
+    between them; with these seeds that is every intact frame and nothing else.
+    """
+    rng = random.Random(2718)
+    streams = [damaged_stream(rng, 100) for _ in range(200)]
+    chunks = parse_streams(codec(firmware, ['P ' + s.hex() for s, _ in streams]))
+    refused = 0
+    assert len(chunks) == 200
+    for (stream, intact), (accepted, _, counters) in zip(streams, chunks, strict=True):
+        python = FrameParser()
+        frames = python.feed(stream)
+        assert accepted == [f.encode() for f in frames]
+        assert counters == (python.frames_ok, python.bad_crc, python.bad_type, python.bytes_skipped)
+        assert len(accepted) == intact
+        refused += python.bad_crc
+    assert refused > 1000  # the damage was there to refuse
+
+
+class Bench:
+    """The test as hw_bridge: the firmware's pty opened raw, periods driven one by one."""
+
+    def __init__(self, firmware: str, tmp_path: pathlib.Path, **config: int) -> None:
+        self.fw = FirmwareProcess(firmware, link=str(tmp_path / 'tty'), **config)
+        self.fd = os.open(self.fw.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        tty.setraw(self.fd)
+        self.parser = FrameParser()
+        self.period_us = 1_000_000 // config.get('rate_hz', 1000)
+        self.k = 0
+
+    def send(self, frame: CommandFrame | VoltageCommandFrame | InfoRequestFrame) -> None:
+        """Write one frame to the board's port."""
+        os.write(self.fd, frame.encode())
+        time.sleep(0.002)  # a pty hands bytes over through the kernel's work queue, not at once
+
+    def period(self, estop: bool = False, x: tuple[float, ...] = (0.0, 0.0, np.pi, 0.0)
+               ) -> tuple[float, bool, list]:
+        """One firmware period at the next tick; its output and the frames it sent."""
+        arm, pendulum = encoder_counts(x, self.fw.config['arm_cpr'], self.fw.config['pendulum_cpr'])
+        duty, enabled = self.fw.period(self.k * self.period_us, arm, pendulum, estop)
+        self.k += 1
+        time.sleep(0.002)
+        try:
+            data = os.read(self.fd, 4096)
+        except BlockingIOError:
+            data = b''
+        return duty, enabled, self.parser.feed(data)
+
+    def close(self) -> str:
+        """Close the port and stop the firmware; its report."""
+        os.close(self.fd)
+        return self.fw.close()
+
+
+def test_the_watchdog_zeroes_the_output_in_the_first_period_past_it(firmware: str,
+                                                                     tmp_path: pathlib.Path) -> None:
+    """The watchdog zeroes and flags the output at the first period more than 20 ms on.
+
+    1 kHz, watchdog 20 ms, 12 V supply: 6 V drives duty 0.5 at once; then no more commands.
+    """
+    bench = Bench(firmware, tmp_path, rate_hz=1000, watchdog_ms=20, supply_mv=12000)
+    try:
+        duty, enabled, frames = bench.period()
+        assert (duty, enabled) == (0.0, False) and frames[0].flags & FLAG_WATCHDOG  # no command yet
+        bench.send(VoltageCommandFrame(1, 6000))
+        k_command = bench.k
+        outputs = [bench.period() for _ in range(25)]
+        drive = [enabled for _, enabled, _ in outputs]
+        assert drive == [True] * 21 + [False] * 4, drive  # periods k+0 .. k+20 are within 20 ms
+        assert outputs[0][0] == pytest.approx(0.5)
+        flags = [f.flags for _, _, fs in outputs for f in fs]
+        assert [bool(f & FLAG_WATCHDOG) for f in flags] == [False] * 21 + [True] * 4
+        seqs = [f.seq for _, _, fs in outputs for f in fs]
+        assert seqs == list(range(k_command, k_command + 25))  # one frame per period
+    finally:
+        report = bench.close()
+    assert '26 periods' in report and '1 commands' in report, report
+
+
+def test_the_estop_zeroes_at_once_and_only_a_new_command_drives_again(firmware: str,
+                                                                      tmp_path: pathlib.Path) -> None:
+    """The e-stop zeroes and flags the output in the period it is pressed.
+
+    Released: still no output until the next command. Commands beyond the supply are clamped
+    to duty ±1; a thesis-board command is ±32767 = ±10 V; the enable bit clear is no output.
+    """
+    bench = Bench(firmware, tmp_path, rate_hz=500, watchdog_ms=50, supply_mv=24000)
+    try:
+        bench.send(VoltageCommandFrame(1, -30000))
+        assert bench.period()[:2] == (-1.0, True)
+        duty, enabled, frames = bench.period(estop=True)
+        assert (duty, enabled) == (0.0, False) and frames[-1].flags == FLAG_ESTOP
+        bench.send(VoltageCommandFrame(2, 12000))  # while pressed: not acted on
+        assert bench.period(estop=True)[1] is False
+        duty, enabled, frames = bench.period()
+        assert enabled is False and frames[-1].flags == FLAG_WATCHDOG  # released: no command since
+        bench.send(VoltageCommandFrame(3, 12000))
+        assert bench.period()[:2] == (0.5, True)
+        bench.send(CommandFrame(4, -32767))  # the thesis board's command: -10 V
+        assert bench.period()[0] == pytest.approx(-10.0 / 24.0, abs=1e-4)
+        bench.send(VoltageCommandFrame(5, 12000, flags=0))  # enable bit clear: no output
+        assert bench.period()[1] is False
+    finally:
+        bench.close()
+
+
+def test_the_board_says_what_it_is_and_reports_theta_pi_hanging(firmware: str,
+                                                                 tmp_path: pathlib.Path) -> None:
+    """The info frame carries the configuration; hanging reads θ = π exactly, φ = 0.
+
+    At power-up, through BridgeCore as hw_bridge reads them.
+    """
+    bench = Bench(firmware, tmp_path, rate_hz=1000, watchdog_ms=50, supply_mv=12000, arm_cpr=2000,
+                  pendulum_cpr=4000)
+    try:
+        bench.send(InfoRequestFrame())
+        _, _, frames = bench.period()
+    finally:
+        bench.close()
+    sensor, info = frames
+    assert info == InfoFrame(2000, 4000, 12000, (1, 0, 0), 50, 1000)
+    assert (sensor.arm_counts, sensor.pendulum_counts) == (0, 2000)
+    core = BridgeCore('360', 50_000_000, info)
+    x = core.newest_state(sensor.encode(), build_settings({s.name: s.default for s in SPECS}), 0)
+    assert x[0] == 0.0 and x[2] == np.pi
+
+
+def test_a_missing_native_build_is_named() -> None:
+    """No executable at the path: the error says which path and how to build it."""
+    with pytest.raises(FirmwareError, match=r"firmware = '/nonexistent/fw': not an executable"):
+        FirmwareProcess('/nonexistent/fw')
+
+
+def test_the_board_build_fits_the_mega2560(firmware: str) -> None:
+    """The suite's setup also built the Mega 2560 image, and it fits the board.
+
+    Within its 253952 bytes of flash (the bootloader's part excluded) and 8 KiB of RAM.
+    """
+    elf = pathlib.Path(firmware).parents[1] / 'mega2560' / 'furuta_firmware.elf'
+    assert (elf.with_suffix('.hex')).stat().st_size > 0
+    sizes = subprocess.run(['avr-size', str(elf)], capture_output=True, text=True, check=True).stdout
+    text, data, bss = map(int, sizes.splitlines()[1].split()[:3])
+    assert text + data < 253952 and data + bss < 8192, sizes
+
+
+def test_the_bring_up_sign_checks_hold_through_the_firmware_and_the_plant(
+        firmware: str, tmp_path: pathlib.Path) -> None:
+    """docs/firmware.md's bring-up checks, on the native firmware with the plant behind it.
+
+    The pendulum hanging, +2 V for 50 ms: the arm's counts go up (+φ) and the pendulum's first
+    go down from cpr / 2 (θ below π: the bob lags behind the arm, eq. 2.25-2.26 with cos θ = -1);
+    hw_bridge's state says the same. The sign convention of eq. 2.28 in counts.
+    """
+    from furuta_hw_bridge.firmware_plant import FirmwarePlant
+
+    fw = FirmwareProcess(firmware, rate_hz=1000, watchdog_ms=50, supply_mv=12000,
+                         link=str(tmp_path / 'tty'))
+    fd = os.open(fw.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    tty.setraw(fd)
+    plant = FirmwarePlant(fw, x0=(0.0, 0.0, np.pi, 0.0), release_after=1)
+    try:
+        for k in range(50):
+            os.write(fd, VoltageCommandFrame(k, 2000).encode())
+            time.sleep(0.0005)
+            sampled = plant.plant.state[0]  # the firmware samples before the plant's advance
+            plant.step(k * 1e-3)
+            plant.periods += 1
+        time.sleep(0.002)
+        data = os.read(fd, 1 << 16)
+    finally:
+        os.close(fd)
+        fw.close()
+    frames = [f for f in FrameParser().feed(data) if isinstance(f, EncoderSensorFrame)]
+    assert frames[-1].arm_counts > 0 and frames[-1].pendulum_counts < 2048, frames[-1]
+    core = BridgeCore('360', 50_000_000, InfoFrame(4096, 4096, 12000, (1, 0, 0), 50, 1000))
+    x = core.newest_state(data, build_settings({s.name: s.default for s in SPECS}), 0)
+    assert x[0] > 0 and x[1] > 0 and x[2] < np.pi and x[3] < 0, x
+    np.testing.assert_allclose(x[0], sampled, atol=np.pi / 4096)  # to half a count
+
+
+def test_frame_tool_board_brings_up_the_native_firmware(firmware: str, tmp_path: pathlib.Path) -> None:
+    """docs/firmware.md's bring-up tool against firmware_sim in real time, pendulum hanging.
+
+    It names the board, +2 V for 0.3 s turns the arm to +φ with θ going below π first, and the
+    board flags its output zeroed after the last command: the firmware's 50 ms watchdog, plus
+    whatever this shared machine adds (bounded at 0.5 s here; the exact period is asserted by
+    the deterministic watchdog test above).
+    """
+    import subprocess as sp
+    import sys
+
+    import serial
+
+    from furuta_hw_bridge.bring_up import bring_up
+
+    link = tmp_path / 'tty'
+    sim = sp.Popen([sys.executable, '-m', 'furuta_hw_bridge.firmware_plant', '--firmware', firmware,
+                    '--theta0', str(np.pi), '--release-after', '1', '--link', str(link)],
+                   stdout=sp.PIPE, text=True)
+    try:
+        assert sim.stdout.readline().startswith('/dev/pts/')
+        lines: list[str] = []
+        with serial.Serial(str(link), 1_000_000, timeout=0.005) as port:
+            result = bring_up(port, 2.0, 0.3, say=lines.append)
+    finally:
+        sim.send_signal(2)
+        sim.wait(timeout=10)
+    assert lines[0].startswith('encoder board, firmware 1.0.0, 4096 / 4096 counts'), lines[0]
+    assert result.theta_start_rad == np.pi and result.phi_start_rad == 0.0
+    assert result.phi_end_rad > 0.05 and result.theta_min_rad < np.pi - 0.01, result
+    assert result.watchdog_after_s is not None and 0.0 < result.watchdog_after_s < 0.5, result
+    assert not result.estop_seen
