@@ -7,6 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
+import yaml
 from bags import anyreader_payloads
 
 from furuta_bench.bags import bagio, bagread
@@ -202,3 +203,35 @@ def test_writer_refuses_to_overwrite_and_bad_settings(tmp_path: pathlib.Path) ->
         w.add_topic('/x', 'nope/msg/X')
     w.close()
     shutil.rmtree(tmp_path / 'e')
+
+
+@pytest.mark.parametrize('name', ['bag', 'run: 1 # "x"'])
+def test_metadata_lists_every_segment_as_a_full_dump_would(tmp_path: pathlib.Path, name: str) -> None:
+    """metadata.yaml, kept as text for its two growing lists, loads as rosbag2's structure.
+
+    40 segments: relative_file_paths names each file in order, files gives each one's start,
+    duration and count (adding up to the bag's), for a bag name that YAML would have to quote;
+    an empty bag lists none. rosbags' own reader opens it.
+    """
+    from rosbags.rosbag2 import Reader
+
+    clock = [0.0]
+    bag = tmp_path / name
+    empty = SegmentedBagWriter(tmp_path / 'empty', clock=lambda: clock[0])
+    empty.close()
+    meta = yaml.safe_load((tmp_path / 'empty' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == [] and meta['files'] == [] and meta['message_count'] == 0
+    with SegmentedBagWriter(bag, segment_s=0.05, clock=lambda: clock[0]) as w:
+        write_states(w, clock, 2000, 1000.0)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    names = [f'{name}_{k}.mcap' for k in range(40)]
+    assert meta['relative_file_paths'] == names and [f['path'] for f in meta['files']] == names
+    assert sum(f['message_count'] for f in meta['files']) == meta['message_count'] == 4000
+    starts = [f['starting_time']['nanoseconds_since_epoch'] for f in meta['files']]
+    assert starts == sorted(starts) and starts[0] == meta['starting_time']['nanoseconds_since_epoch']
+    last = meta['files'][-1]
+    assert (last['starting_time']['nanoseconds_since_epoch'] + last['duration']['nanoseconds']
+            == starts[0] + meta['duration']['nanoseconds'])
+    assert meta['custom_data']['furuta.recording'] == 'closed'
+    with Reader(bag) as reader:
+        assert reader.message_count == 4000

@@ -16,5 +16,5 @@ hw_bridge:
     motor_r_ohm: 2.6  # armature resistance R_m [Ω], encoder board: V = (R_m / k_t) M + k_m φ̇ [1e-06 .. 1000000.0]
     motor_k_t: 0.24  # torque constant k_t at the arm [Nm/A], encoder board [1e-06 .. 1000000.0]
     motor_k_m: 0.24  # back-EMF constant k_m at the arm [V s/rad], encoder board [1e-06 .. 1000000.0]
-    velocity_window_ms: 5.0  # encoder board: speeds are the counts' difference over this much device time [ms] [0.1 .. 1000.0]
+    velocity_window_ms: 5.0  # encoder board: speeds are the counts' difference over this much device time [ms] [0.1 .. 100.0]
     realtime_priority: 0  # SCHED_FIFO priority of the node process, 1-99, for a real-time run (0: normal scheduling); read at start [0 .. 99]

@@ -143,7 +143,8 @@ class BridgeCore:
         self.board = board
         self.velocity_window_us = velocity_window_us
         # encoder board: (device time unwrapped [µs], its raw value, arm counts, pendulum counts)
-        self._samples: collections.deque[tuple[int, int, int, int]] = collections.deque(maxlen=256)
+        # (2048 samples: the longest window, 100 ms, at up to 20 kHz)
+        self._samples: collections.deque[tuple[int, int, int, int]] = collections.deque(maxlen=2048)
         self.phi_dot = 0.0  # newest arm speed [rad/s]: the H-bridge's back-EMF term
         self.parser = FrameParser()
         self.theta = ThetaSelector(theta_source)

@@ -34,6 +34,6 @@ SPECS = [
     ParamSpec('motor_k_m', _D.motor_k_m_v_s_per_rad, 'back-EMF constant k_m at the arm [V s/rad], '
               'encoder board', 1e-6, 1e6),
     ParamSpec('velocity_window_ms', 5.0, 'encoder board: speeds are the counts\' difference over '
-              'this much device time [ms]', 0.1, 1000.0, read_only=True),
+              'this much device time [ms]', 0.1, 100.0, read_only=True),
     REALTIME_PRIORITY,
 ]

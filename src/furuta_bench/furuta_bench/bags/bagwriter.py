@@ -15,6 +15,7 @@ to ``closed``; ``furuta bag info`` reports a bag left ``open`` as incomplete.
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import shutil
@@ -27,6 +28,8 @@ from furuta_bench.bags.bagio import STORAGES, typestore
 from furuta_bench.bags.mcap_storage import CrcBagWriter
 
 SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
+#: the two lists of metadata.yaml that grow with every segment (kept as text, see _merge)
+_LISTS = ('relative_file_paths', 'files')
 #: libyaml's loader and dumper where PyYAML has them: a commit every half second rewrites
 #: metadata.yaml, and the pure-Python dumper made that as costly as writing the messages
 _LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
@@ -77,7 +80,9 @@ class SegmentedBagWriter:
         self._segment_opened = 0.0
         self._segment_messages = 0
         self._closing: pathlib.Path | None = None  # a segment closed but not yet listed
-        self._meta: dict = {}
+        self._meta: dict = {}  # metadata.yaml but for its two lists, which grow a line a segment:
+        self._path_lines: list[str] = []  # relative_file_paths, as YAML lines
+        self._file_lines: list[str] = []  # files, as YAML lines
         self.closed = False
         self._write_metadata('open')
 
@@ -190,12 +195,11 @@ class SegmentedBagWriter:
     def _merge(self, seg: dict, file_name: str) -> None:
         meta = self._meta
         if not meta:
-            meta.update({k: v for k, v in seg.items() if k not in ('files', 'custom_data')})
-            meta['relative_file_paths'], meta['files'] = [], []
+            meta.update({k: v for k, v in seg.items() if k not in _LISTS + ('custom_data',)})
             meta['topics_with_message_count'] = []
         start = seg['starting_time']['nanoseconds_since_epoch']
         end = start + seg['duration']['nanoseconds']
-        if meta['files']:
+        if self._file_lines:
             t0 = min(meta['starting_time']['nanoseconds_since_epoch'], start)
             t1 = max(meta['starting_time']['nanoseconds_since_epoch'] + meta['duration']['nanoseconds'],
                      end)
@@ -205,10 +209,15 @@ class SegmentedBagWriter:
             meta['message_count'] = seg['message_count']
         meta['starting_time'] = {'nanoseconds_since_epoch': t0}
         meta['duration'] = {'nanoseconds': t1 - t0}
-        meta['relative_file_paths'].append(file_name)
-        meta['files'].append({'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                              'duration': {'nanoseconds': end - start},
-                              'message_count': seg['message_count']})
+        # each segment's entries as text, once: the commit every segment_s rewrites metadata.yaml,
+        # and dumping a list that grows by a segment a commit made the hour's last commits cost
+        # the recorder more than its messages (7200 segments in an hour at 0.5 s)
+        name = json.dumps(file_name)  # a JSON string is a YAML double-quoted scalar
+        self._path_lines.append(f'  - {name}')
+        self._file_lines += [f'  - path: {name}', '    starting_time:',
+                             f'      nanoseconds_since_epoch: {int(start)}', '    duration:',
+                             f'      nanoseconds: {int(end - start)}',
+                             f'    message_count: {int(seg["message_count"])}']
         counts = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
         for t in seg['topics_with_message_count']:
             name = t['topic_metadata']['name']
@@ -217,13 +226,22 @@ class SegmentedBagWriter:
             else:
                 meta['topics_with_message_count'].append(dict(t))
 
-    def _write_metadata(self, state: str) -> None:
+    def metadata_text(self, state: str) -> str:
+        """metadata.yaml as it is written now: rosbag2's fields, the segments listed so far."""
         meta = dict(self._meta) if self._meta else {
-            'version': 9, 'storage_identifier': self.storage, 'relative_file_paths': [],
+            'version': 9, 'storage_identifier': self.storage,
             'duration': {'nanoseconds': 0}, 'starting_time': {'nanoseconds_since_epoch': 0},
             'message_count': 0, 'topics_with_message_count': [], 'compression_format': '',
-            'compression_mode': '', 'files': [], 'ros_distro': 'rosbags'}
+            'compression_mode': '', 'ros_distro': 'rosbags'}
         meta['custom_data'] = {**self.custom_data, 'furuta.recording': state}
+        # the dumper's block style (two-space indent, sequences at their key's indent): the two
+        # lists continue the mapping of rosbag2_bagfile_information
+        head = _dump({'rosbag2_bagfile_information': meta}, sort_keys=False)
+        lists = [('relative_file_paths', self._path_lines), ('files', self._file_lines)]
+        return head + ''.join(f'  {key}:\n' + '\n'.join(lines) + '\n' if lines else f'  {key}: []\n'
+                              for key, lines in lists)
+
+    def _write_metadata(self, state: str) -> None:
         tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(_dump({'rosbag2_bagfile_information': meta}, sort_keys=False))
+        tmp.write_text(self.metadata_text(state))
         os.replace(tmp, self.path / 'metadata.yaml')
