@@ -72,6 +72,7 @@ class PacedPlant:
         self.period = 1.0 / rate_hz
         self.release_after = release_after
         self.commands_received = 0
+        self.last_command = -math.inf  # when the last command (or period driven by one) came
         self.scaling = scaling or DeviceScaling()
         self.plant = FurutaPlant(FurutaParams(k_u=self.scaling.k_u), FrictionParams(), x0=x0)
         load_kernels()  # before the first period: its 0.3 s stall would come at the release
@@ -85,8 +86,11 @@ class PacedPlant:
         """True once ``release_after`` commands came since the start or the last reset."""
         return self.commands_received >= self.release_after
 
-    def count_command(self) -> None:
-        """One more command (or period driven by one); the release at ``release_after``."""
+    def count_command(self, now: float) -> None:
+        """One more command (or period driven by one) at ``now``; the release at ``release_after``."""
+        if self.released:
+            self.longest_command_gap_s = max(self.longest_command_gap_s, now - self.last_command)
+        self.last_command = now
         self.commands_received += 1
         if self.commands_received == self.release_after and self.on_release:
             self.on_release()
@@ -166,7 +170,6 @@ class DeviceEmulator(PacedPlant):
         self.watchdog = watchdog
         self.parser = FrameParser()
         self.volts = 0.0  # of the newest command
-        self.last_command = -math.inf
         self.seq = 0
         self._info_pending = False
         os.set_blocking(fd, False)
@@ -219,10 +222,7 @@ class DeviceEmulator(PacedPlant):
                 volts = (frame.voltage_mv / 1e3 if isinstance(frame, VoltageCommandFrame)
                          else counts_to_volts(frame.voltage))
                 self.volts = volts if frame.flags & FLAG_ENABLE else 0.0
-                if self.released:
-                    self.longest_command_gap_s = max(self.longest_command_gap_s, now - self.last_command)
-                self.last_command = now
-                self.count_command()
+                self.count_command(now)
         tripped = now - self.last_command > self.watchdog
         if tripped:
             self.volts = 0.0

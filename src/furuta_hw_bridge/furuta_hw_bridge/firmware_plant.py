@@ -20,7 +20,6 @@ holds it again; SIGUSR2 presses or releases the e-stop.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import pathlib
 import signal
@@ -109,7 +108,6 @@ class FirmwarePlant(PacedPlant):
         self.supply_v = firmware.config['supply_mv'] / 1e3
         self.estop = False
         self.duty, self.enabled = 0.0, False
-        self._last_enabled = -math.inf
 
     def torque(self) -> float:
         """The DC motor's torque at the firmware's output; none while the output is disabled."""
@@ -125,11 +123,8 @@ class FirmwarePlant(PacedPlant):
         t_us = int(round(self.periods * self.period * 1e6))
         self.duty, self.enabled = self.firmware.period(t_us, arm, pendulum, self.estop)
         if self.enabled:
-            if self.released:
-                self.longest_command_gap_s = max(self.longest_command_gap_s, now - self._last_enabled)
-            self._last_enabled = now
-            self.count_command()
-        self.note_output(not self.enabled, now - self._last_enabled)
+            self.count_command(now)
+        self.note_output(not self.enabled, now - self.last_command)
         if self.released:
             self.plant.advance(self.torque(), self.period)
 
