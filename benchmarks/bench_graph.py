@@ -7,7 +7,7 @@
    ``same_stamp`` (wait for the estimate of the state: three hops) and ``latest`` (newest
    estimate: the estimator leaves the critical path);
 2. lockstep: the same four processes with plant_sim publishing /clock; steps per second over the
-   window, also for both settings.
+   window, also for both settings, each beside the bare chain's (bench_graph_floor.py, lockstep).
 
 First the floor (benchmarks/bench_graph_floor.py: bare nodes with the same topics and QoS doing
 no work, four processes and one), last the four nodes composed in one process (furuta_bench's
@@ -205,11 +205,14 @@ def main() -> int:
                   f'{rt.get("tick_interval_p99_ms", float("nan")):.2f} ms, '
                   f'θ at end {rt["theta_end"]:.3f} rad; CPU {cpu_line(rt)}', flush=True)
     for sync in ('same_stamp', 'latest'):  # normal scheduling: the nodes ignore a priority here
+        floor = bench_graph_floor.run(min(seconds, 20.0), rate, sync, domain, lockstep=True)
+        domain += 1
         ls = run('lockstep', min(seconds, 20.0), rate, domain, sync, 0)
         domain += 1
         print(f'lockstep, 4 processes, friction_sync {sync}: '
-              f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 2500), '
-              f'θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
+              f'{ls["window_rate_hz"]:.0f} steps/s (goal >= 2500), bare nodes beside it '
+              f'{floor["rate_hz"]:.0f} steps/s ({100 * ls["window_rate_hz"] / floor["rate_hz"]:.0f} % of '
+              f'it), θ at end {ls["theta_end"]:.3f} rad; CPU {cpu_line(ls)}', flush=True)
     for mode in ('realtime', 'lockstep'):  # the option beside the default: one process
         for sync in ('same_stamp', 'latest'):
             r = run(mode, min(seconds, 20.0) if mode == 'lockstep' else seconds, rate, domain, sync,

@@ -9,6 +9,9 @@ does, but its callbacks only pass a prebuilt CDR payload on, restamped. The plan
 publishes the state and the applied torque and counts a period missed when the command for the
 previous state had not come by the tick, as plant_sim does; the controller answers a state
 once its friction estimate is in (``friction_sync: same_stamp``) or at once (``latest``).
+In lockstep the plant has no timer: it answers each command for its newest state with the next
+step at once (/clock, the applied torque and the state, as plant_sim publishes them), and the
+controller runs on /clock (``use_sim_time``): the steps per second of a chain that does nothing.
 
 Printed per run and setting, as four processes and as one process holding the four bare nodes on
 one executor: achieved rate, missed periods, and the CPU of each process in % of a core and µs
@@ -27,16 +30,22 @@ import time
 ROLES = ('plant', 'observer', 'estimator', 'controller')
 
 
-def bare_node(role: str, rate: float, sync: str, stats: dict):
-    """A node with the subscriptions and publishers of ``role``'s loop node, doing no work."""
+def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = False):
+    """A node with the subscriptions and publishers of ``role``'s loop node, doing no work.
+
+    ``lockstep``: the plant answers each command at once instead of on a timer, publishing
+    /clock as plant_sim does, and the controller runs on it (``use_sim_time``).
+    """
     import rclpy
     from geometry_msgs.msg import WrenchStamped
+    from rclpy.parameter import Parameter
 
     from furuta_interfaces.msg import FrictionEstimate, FurutaState
     from furuta_ros_support import cdr
     from furuta_ros_support.ros_plumbing import CONTRACT_QOS, PUBLISHER_QOS, SAMPLE_QOS
 
-    node = rclpy.create_node(f'floor_{role}')
+    node = rclpy.create_node(f'floor_{role}', parameter_overrides=[
+        Parameter('use_sim_time', value=lockstep and role == 'controller')])
     pubs = {}
 
     def publisher(msg_type, topic):
@@ -46,7 +55,35 @@ def bare_node(role: str, rate: float, sync: str, stats: dict):
     def sub(msg_type, topic, callback, qos):
         node.create_subscription(msg_type, topic, callback, qos, raw=True)
 
-    if role == 'plant':
+    if role == 'plant' and lockstep:
+        from rosgraph_msgs.msg import Clock
+
+        state_pub = publisher(FurutaState, '/furuta/measured_state')
+        applied_pub = publisher(WrenchStamped, '/furuta/applied_torque')
+        clock_pub = node.create_publisher(Clock, '/clock', 10)
+        last = {'sent': 0, 'seen': -1}
+
+        def step() -> None:  # what plant_sim publishes per step, in its order
+            last['sent'] += 1
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(last['sent'], 1_000_000_000)
+            clock_pub.publish(clock)
+            state_pub.publish(cdr.encode_state(last['sent'], (0.0, 0.0, 0.0, 0.0)))
+            applied_pub.publish(cdr.encode_torque(last['sent'] - 1, 0.0))
+
+        def on_step_command(payload: bytes) -> None:
+            if cdr.decode_torque(payload)[0] == last['sent']:
+                stats['periods'] += 1
+                step()
+
+        def republish_if_idle() -> None:  # the first states go out before discovery ends
+            if stats['periods'] == last['seen']:
+                state_pub.publish(cdr.encode_state(last['sent'], (0.0, 0.0, 0.0, 0.0)))
+            last['seen'] = stats['periods']
+        sub(WrenchStamped, '/furuta/arm_torque', on_step_command, CONTRACT_QOS)
+        node.create_timer(0.2, republish_if_idle)
+        step()
+    elif role == 'plant':
         state_pub = publisher(FurutaState, '/furuta/measured_state')
         applied_pub = publisher(WrenchStamped, '/furuta/applied_torque')
         last = {'sent': -1, 'answered': -1, 'seq': 0}
@@ -60,8 +97,8 @@ def bare_node(role: str, rate: float, sync: str, stats: dict):
                 stats['missed'] += last['answered'] != last['sent']
             last['seq'] += 1
             last['sent'] = last['seq']
-            applied_pub.publish(cdr.encode_torque(last['seq'], 0.0))
             state_pub.publish(cdr.encode_state(last['seq'], (0.0, 0.0, 0.0, 0.0)))
+            applied_pub.publish(cdr.encode_torque(last['seq'] - 1, 0.0))
         sub(WrenchStamped, '/furuta/arm_torque', on_command, CONTRACT_QOS)
         node.create_timer(1.0 / rate, tick)
     elif role == 'observer':
@@ -97,14 +134,15 @@ def bare_node(role: str, rate: float, sync: str, stats: dict):
     return node
 
 
-def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str) -> None:
+def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str,
+              lockstep: bool = False) -> None:
     """One bare process holding the nodes of ``roles`` on one executor, as the loop nodes spin."""
     import rclpy
     from rclpy.experimental import EventsExecutor
 
     rclpy.init()
     stats = {'periods': 0, 'missed': 0}
-    nodes = [bare_node(role, rate, sync, stats) for role in roles]
+    nodes = [bare_node(role, rate, sync, stats, lockstep) for role in roles]
     executor = EventsExecutor()
     for node in nodes:
         executor.add_node(node)
@@ -131,10 +169,12 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = False) -> dict:
+def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = False,
+        lockstep: bool = False) -> dict:
     """The four bare nodes for ``seconds`` (after 5 s of start-up); figures of the window.
 
-    Four processes, or with ``composed`` one process holding all four on one executor.
+    Four processes, or with ``composed`` one process holding all four on one executor;
+    ``lockstep``: steps as fast as the chain answers (``rate_hz`` is then steps per second).
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
@@ -142,7 +182,8 @@ def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = Fa
     startup_s = 5.0
     groups = [','.join(ROLES)] if composed else list(ROLES)
     procs = [subprocess.Popen([sys.executable, __file__, '--role', group, str(rate), sync,
-                               str(seconds + startup_s + (0.0 if 'plant' in group else 2.0)), out],
+                               str(seconds + startup_s + (0.0 if 'plant' in group else 2.0)), out,
+                               'lockstep' if lockstep else 'realtime'],
                               env=env) for group in groups]
     time.sleep(startup_s)
     cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
@@ -173,12 +214,17 @@ def main() -> int:
                 print(f'floor run {k + 1}, {"1 process" if composed else "4 processes"}, '
                       f'{rate:.0f} Hz, {seconds:.0f} s, friction_sync {sync}: {r["rate_hz"]:.0f} Hz, '
                       f'missed {r["missed_percent"]:.2f} %; CPU {cpu}', flush=True)
+            for sync in ('same_stamp', 'latest'):
+                r = run(seconds, rate, sync, domain, composed, lockstep=True)
+                domain += 1
+                print(f'floor run {k + 1}, {"1 process" if composed else "4 processes"}, lockstep, '
+                      f'friction_sync {sync}: {r["rate_hz"]:.0f} steps/s', flush=True)
     return 0
 
 
 if __name__ == '__main__':
     if len(sys.argv) > 1 and sys.argv[1] == '--role':
         role_main(sys.argv[2].split(','), float(sys.argv[3]), sys.argv[4], float(sys.argv[5]),
-                  sys.argv[6])
+                  sys.argv[6], sys.argv[7] == 'lockstep')
         sys.exit(0)
     sys.exit(main())

@@ -114,6 +114,49 @@ def test_non_finite_input_latches_zero_torque_until_cleared(
 
 
 
+def test_plant_sim_counts_in_its_statistics_every_state_stamped_before_them(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """The status published at once when commands stop counts the periods of the states before it.
+
+    The test answers every state (200 Hz, watchdog 20 periods) until a 1 Hz status has counted
+    100 periods, then stops. Between that status and the watchdog's immediate ERROR status,
+    plant_sim's period count grows by exactly the states stamped in between (what the soak
+    compares a bag with): a status sent inside a tick, after the period was counted but before
+    its state was stamped, counts one state more than the stamps show.
+    """
+    stamps: list[int] = []
+    statuses: list[tuple[int, bytes, int]] = []  # stamp, level, periods
+    commands = monitor.create_publisher(WrenchStamped, '/furuta/arm_torque', 100)
+    answering = [True]
+
+    def on_state(m: FurutaState) -> None:
+        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        stamps.append(ns)
+        if answering[0]:
+            commands.publish(torque_message(ns, 0.0))
+
+    def on_status(m: DiagnosticArray) -> None:
+        for st in m.status:
+            if st.name == 'plant_sim':
+                values = {kv.key: kv.value for kv in st.values}
+                statuses.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                                 st.level, int(values['periods'])))
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', on_state, 1000)
+    monitor.create_subscription(DiagnosticArray, '/furuta/status', on_status, 100)
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_plant_sim', 'plant_sim', 'rate_hz:=200.0', 'watchdog_periods:=20')
+        assert spin_until(monitor, lambda: any(p >= 100 for _, lv, p in statuses
+                                               if lv == DiagnosticStatus.OK), 120), graph.logs()
+        answering[0] = False
+        assert spin_until(monitor, lambda: any(lv == DiagnosticStatus.ERROR for _, lv, _ in statuses),
+                          30), graph.logs()
+        spin_until(monitor, lambda: False, 0.5)  # the states stamped before it have all come
+    before = [s for s in statuses if s[1] == DiagnosticStatus.OK and s[2] >= 100][-1]
+    tripped = next(s for s in statuses if s[1] == DiagnosticStatus.ERROR)
+    between = sum(1 for ns in stamps if before[0] < ns <= tripped[0])
+    assert tripped[2] - before[2] == between, (before, tripped, between)
+
+
 def test_realtime_priority_schedules_the_node_process_and_is_read_only(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """``realtime_priority:=10`` is applied at start and cannot be changed live.

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from furuta_bench import sequencer as seq
 from furuta_bench.analysis.score import bench_report
 from furuta_bench.bags.bagio import CONTRACT
-from furuta_bench.bags.recorder_process import start_recorder, stop_recorder
+from furuta_bench.bags.recorder_process import reader_node_name, start_recorder, stop_recorder
 from furuta_interfaces.msg import CycleMarker
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
@@ -86,7 +86,7 @@ class BenchNode(Node):
         self._last_t, t = t, t + self.sequencer.lead_ns  # answered ahead (seq.BenchSequencer)
         if not self._ready:
             # start when its own recorder listens to the markers and the parameter service answers
-            recording = self._recorder is None or self._recorder_name in {
+            recording = self._recorder is None or reader_node_name(self._recorder_name) in {
                 i.node_name for i in self.get_subscriptions_info_by_topic('/furuta/cycle')}
             self._ready = recording and self._caught and self._heard and (
                 self.identifying or self._client.service_is_ready())

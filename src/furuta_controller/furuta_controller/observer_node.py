@@ -60,6 +60,7 @@ class ObserverNode(Node):
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         load_kernels()  # numba's first call (0.12 s) before the first state, not on it
         self._observer: HighGainObserver | None = None
+        self._built_from: ObserverSettings | None = None
         self._previous: tuple[float, float] | None = None
         self._torque = 0.0
         self._friction = 0.0
@@ -78,11 +79,13 @@ class ObserverNode(Node):
     def _on_state(self, ns: int, x: tuple[float, float, float, float]) -> None:
         phi, _, theta, _ = x
         s = self.settings.current
-        if self._observer is None or self._observer.sample_time != s.sample_time or \
-                not np.array_equal(self._observer.H, np.array(s.H)):
+        # a new snapshot is a change of T or H (the snapshot is swapped only when values change):
+        # compared by identity, not element by element on every state
+        if self._observer is None or s is not self._built_from:
             # (re)start from the measured angles, velocities unknown (zero)
             self._observer = HighGainObserver(FurutaParams(), s.sample_time, np.array(s.H),
                                               x0=(phi, 0.0, theta, 0.0))
+            self._built_from = s
         elif self._previous is not None:
             self._observer.update(*self._previous, self._torque - self._friction)
             if self._observer.restart_on_jump(phi, theta):

@@ -38,6 +38,7 @@ from furuta_ros_support.ros_plumbing import (
     StatusPublisher,
     TorquePublisher,
     spin,
+    status_text,
     subscribe_raw,
 )
 
@@ -117,11 +118,13 @@ class PlantSimNode(Node):
     def _advance(self) -> None:
         stopped = self.core.commands_stopped
         torque = self.core.applied_torque(self.settings.current['watchdog_periods'])
-        if self.core.commands_stopped and not stopped:
-            self._publish_status()  # at once, not at the next 1 Hz status
-        self._applied_pub.publish(self.core.state_ns, torque)
+        applied_ns = self.core.state_ns  # the stamp of the state the torque acts on
         self.core.advance(torque, self._clock_ns())
-        self._publish_state()
+        self._publish_state()  # first: the loop waits for it, a recorder for the torque
+        self._applied_pub.publish(applied_ns, torque)
+        if self.core.commands_stopped and not stopped:
+            # at once, not at the next 1 Hz status; after the state, whose period it counts
+            self._publish_status()
 
     def statistics(self) -> dict[str, float]:
         """Missed-period share, latency percentiles [ms], steps per second."""
@@ -129,7 +132,7 @@ class PlantSimNode(Node):
 
     def _publish_status(self) -> None:
         values = {**self.statistics(), 'theta': self.plant.state[2]}
-        self._status.publish(self.core.faults(), {k: f'{v:.6g}' for k, v in values.items()},
+        self._status.publish(self.core.faults(), {k: status_text(v) for k, v in values.items()},
                              ok_message='running')
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:

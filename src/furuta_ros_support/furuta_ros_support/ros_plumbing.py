@@ -279,6 +279,15 @@ def subscribe_raw(node: Node, kind: str, topic: str, callback: Callable[..., Non
     return node.create_subscription(msg_type, topic, on_payload, qos, raw=True)
 
 
+def status_text(value: float) -> str:
+    """A /furuta/status value: counters exactly, measurements to 6 significant digits.
+
+    Exact counters because readers difference them (the soak's periods over an hour at 1 kHz,
+    3.6e6, would be rounded to tens by 6 digits).
+    """
+    return str(value) if isinstance(value, int) else f'{value:.6g}'
+
+
 class StatusPublisher:
     """One node's DiagnosticStatus on /furuta/status (diagnostic_msgs), stamped now."""
 
@@ -356,46 +365,21 @@ class _StopSignal:
 
 
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None, *,
-         drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0,
-         drain_sentinel: Callable[[list[Node]], Callable[[], bool]] | None = None) -> None:
+         on_stop: Callable[[list[Node]], None] | None = None) -> None:
     """Init, build the node, spin it with the EventsExecutor until shutdown, clean up."""
-    spin_nodes([node_factory], args, drain=drain, drain_s=drain_s, drain_sentinel=drain_sentinel)
-
-
-def _drain(executor: Any, progress: Callable[[], int], limit_s: float,
-           sentinel_back: Callable[[], bool] | None = None) -> None:
-    """Take what was queued at the stop: until the sentinel is back, or the queues are empty.
-
-    ``sentinel_back`` says whether a message the node sent itself at the stop has come back.
-    The EventsExecutor takes messages in the order they arrived, over all subscriptions, so by
-    then the whole backlog from before the stop is written; against a graph that goes on
-    publishing at 1 kHz that is the only end a drain reaches in time (it ran its full
-    ``limit_s`` when it waited for the queues to empty). Without a sentinel: until three
-    non-blocking spins in a row take nothing (three, since a spin may run a timer instead).
-    """
-    import time
-    deadline, last, idle = time.monotonic() + limit_s, progress(), 0
-    while idle < 3 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.0)
-        taken = progress()
-        idle, last = (idle + 1 if taken == last else 0), taken
-        if sentinel_back is not None and sentinel_back():
-            break
+    spin_nodes([node_factory], args, on_stop=on_stop)
 
 
 def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *,
-               drain: Callable[[list[Node]], int] | None = None, drain_s: float = 10.0,
-               drain_sentinel: Callable[[list[Node]], Callable[[], bool]] | None = None) -> None:
+               on_stop: Callable[[list[Node]], None] | None = None) -> None:
     """:func:`spin` for several nodes in one process, on one executor (a composed graph).
 
     The process takes the highest ``realtime_priority`` any of its nodes asks for. SIGINT and
     SIGTERM end the spin between two callbacks, never inside one: rclpy's own handlers shut the
     context down at once, and a callback still running then failed on its next publish (logged
-    as FATAL "Exception in 'timers' callback ... publisher's context is invalid"). With
-    ``drain`` (a count of what the nodes have taken, e.g. the recorder's messages) the spin goes
-    on after the signal, for at most ``drain_s``, until what DDS had delivered before it is taken,
-    not dropped (:func:`_drain`; ``drain_sentinel`` sends the nodes' sentinel at the stop and
-    returns whether it is back, which tells when that is).
+    as FATAL "Exception in 'timers' callback ... publisher's context is invalid").
+    ``on_stop(nodes)`` runs after such a signal, before the nodes are destroyed, with the
+    context still valid (the recorder takes there what DDS had received before the stop).
     """
     stop = _StopSignal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -420,9 +404,8 @@ def spin_nodes(node_factories: Sequence[Callable[[], Node]], args: list[str] | N
         realtime.freeze_startup_objects()  # no full collection of the imports inside the loop
         while rclpy.ok() and stop.received is None:
             executor.spin_once(timeout_sec=0.1)
-        if drain is not None and rclpy.ok():
-            _drain(executor, lambda: drain(nodes), drain_s,
-                   None if drain_sentinel is None else drain_sentinel(nodes))
+        if on_stop is not None and rclpy.ok():
+            on_stop(nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

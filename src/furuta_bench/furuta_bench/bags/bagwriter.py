@@ -81,8 +81,10 @@ class SegmentedBagWriter:
         self._segment_messages = 0
         self._closing: pathlib.Path | None = None  # a segment closed but not yet listed
         self._meta: dict = {}  # metadata.yaml but for its two lists, which grow a line a segment:
-        self._path_lines: list[str] = []  # relative_file_paths, as YAML lines
-        self._file_lines: list[str] = []  # files, as YAML lines
+        # relative_file_paths and files as YAML lines, ASCII bytes: an hour of 0.5 s segments
+        # (7200) kept in the recorder's memory takes 1.4 MB so, against 4.1 MB as a str per line
+        self._path_lines = bytearray()
+        self._file_lines = bytearray()
         self.closed = False
         self._write_metadata('open')
 
@@ -213,11 +215,11 @@ class SegmentedBagWriter:
         # and dumping a list that grows by a segment a commit made the hour's last commits cost
         # the recorder more than its messages (7200 segments in an hour at 0.5 s)
         name = json.dumps(file_name)  # a JSON string is a YAML double-quoted scalar
-        self._path_lines.append(f'  - {name}')
-        self._file_lines += [f'  - path: {name}', '    starting_time:',
-                             f'      nanoseconds_since_epoch: {int(start)}', '    duration:',
-                             f'      nanoseconds: {int(end - start)}',
-                             f'    message_count: {int(seg["message_count"])}']
+        self._path_lines += f'  - {name}\n'.encode()
+        self._file_lines += (f'  - path: {name}\n    starting_time:\n'
+                             f'      nanoseconds_since_epoch: {int(start)}\n    duration:\n'
+                             f'      nanoseconds: {int(end - start)}\n'
+                             f'    message_count: {int(seg["message_count"])}\n').encode()
         counts = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
         for t in seg['topics_with_message_count']:
             name = t['topic_metadata']['name']
@@ -238,7 +240,7 @@ class SegmentedBagWriter:
         # lists continue the mapping of rosbag2_bagfile_information
         head = _dump({'rosbag2_bagfile_information': meta}, sort_keys=False)
         lists = [('relative_file_paths', self._path_lines), ('files', self._file_lines)]
-        return head + ''.join(f'  {key}:\n' + '\n'.join(lines) + '\n' if lines else f'  {key}: []\n'
+        return head + ''.join(f'  {key}:\n' + lines.decode() if lines else f'  {key}: []\n'
                               for key, lines in lists)
 
     def _write_metadata(self, state: str) -> None:

@@ -2,29 +2,31 @@
 
 Subscribes to each topic raw (the CDR bytes as they arrive, no deserialisation) and writes them
 through :class:`furuta_bench.bags.bagwriter.SegmentedBagWriter`, which commits a complete segment every
-``segment_s`` seconds: a SIGKILL loses at most that much. Log times are the node clock at
-reception (wall time, or /clock with use_sim_time), as ``ros2 bag record`` does; the messages'
-own header stamps are inside the payloads and are what the scorer uses. Topics not yet on the
-graph are picked up when they appear; their type comes from the contract or from the graph.
+``segment_s`` seconds: a SIGKILL loses at most that much. The subscriptions are on a hidden
+companion node that no executor spins; every ``POLL_S`` the recorder takes their queues whole
+(:mod:`furuta_bench.bags.polled_take`), one wake for tens of messages instead of one each. Log
+times are when DDS received each message (wall time, as ``ros2 bag record`` has them), or with
+use_sim_time the /clock time of the poll that took it; the messages' own header stamps are
+inside the payloads and are what the scorer uses. Topics not yet on the graph are picked up when
+they appear; their type comes from the contract or from the graph.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 import time
-from collections.abc import Callable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
 
 from furuta_bench.bags.arguments import add_record_arguments, parse_node_arguments
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.bagwriter import SegmentedBagWriter
+from furuta_bench.bags.polled_take import PolledTopic, take_of, take_upto
+from furuta_bench.bags.recorder_process import reader_node_name
 from furuta_ros_support.ros_plumbing import TRANSIENT_LOCAL_TOPICS, spin
 
 
@@ -38,6 +40,9 @@ LAST_TOPIC = '/furuta/cycle'
 #: the longest a stop spends writing what had arrived before it [s]: under the 5 s a launcher
 #: waits before it escalates, for a recorder that has fallen behind a loaded graph
 DRAIN_S = 3.0
+#: how often the queues are taken [s]: 10 messages a topic at 1 kHz, well inside the 1 s that a
+#: loop writer's history (PUBLISHER_QOS) keeps for a reader that is behind
+POLL_S = 0.01
 
 
 class RecorderNode(Node):
@@ -48,19 +53,16 @@ class RecorderNode(Node):
         super().__init__(name)
         self.writer = writer
         self.wanted = list(topics)
-        self.count = 0
         self._subs: dict[str, object] = {}
-        # the drain's sentinel (spin's drain_sentinel): a token names this stop of this process,
-        # since another recorder of the same name would hear it too
-        self._sentinel_seen = ''
-        self._sentinel_pub = self.create_publisher(String, '~/drain_sentinel', 10)
-        self.create_subscription(String, '~/drain_sentinel',
-                                 lambda m: setattr(self, '_sentinel_seen', m.data), 10)
+        self._polled: list[PolledTopic] = []
+        # without services: it is never spun
+        self._reader = Node(reader_node_name(name), start_parameter_services=False, enable_rosout=False)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
         self._last_allowed_after = steady.now().nanoseconds + int(match_timeout_s * 1e9)
         # commit on a steady timer too, so a quiet topic does not hold a segment open
         self.create_timer(0.1, self.writer.maybe_commit, clock=steady)
+        self.create_timer(POLL_S, self.poll, clock=steady)
         self.create_timer(0.2, self._discover, clock=steady)
         self._discover()
         self.get_logger().info(f'recording {len(self.wanted)} topics to {writer.path}')
@@ -95,20 +97,28 @@ class RecorderNode(Node):
                 ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE),
                 durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE))
             self.writer.add_topic(topic, msgtype)
-            self._subs[topic] = self.create_subscription(
-                message_class(msgtype), topic, self._writer_for(topic), qos, raw=True)
+            # the callback is never called: no executor spins the reader node
+            self._subs[topic] = self._reader.create_subscription(
+                message_class(msgtype), topic, lambda _data: None, qos, raw=True)
+            self._polled.append(PolledTopic(topic, take_of(self._subs[topic])))
 
-    def _writer_for(self, topic: str):
-        def on_message(data: bytes) -> None:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
-            self.count += 1
-        return on_message
+    def poll(self, upto_ns: int | None = None, deadline_s: float = float('inf')) -> None:
+        """Write what the queues received by ``upto_ns`` (now), in the order it was received."""
+        batch = take_upto(self._polled, time.time_ns() if upto_ns is None else upto_ns,
+                          deadline_s=deadline_s)
+        clock = self.get_clock()
+        sim_ns = clock.now().nanoseconds if clock.ros_time_is_active else None
+        for received_ns, topic, payload in batch:
+            self.writer.write(topic, received_ns if sim_ns is None else sim_ns, payload)
 
-    def send_sentinel(self) -> Callable[[], bool]:
-        """At the stop: a token to itself, behind every message received before it."""
-        token = f'{os.getpid()}-{time.monotonic_ns()}'
-        self._sentinel_pub.publish(String(data=token))
-        return lambda: self._sentinel_seen == token
+    def drain(self, limit_s: float = DRAIN_S) -> None:
+        """At a stop: write everything received before it, for at most ``limit_s``."""
+        self.poll(time.time_ns(), time.monotonic() + limit_s)
+
+    def destroy_node(self) -> None:
+        """Destroy the reader node with the recorder's."""
+        self._reader.destroy_node()
+        super().destroy_node()
 
 
 def record(args: argparse.Namespace) -> int:
@@ -124,8 +134,7 @@ def record(args: argparse.Namespace) -> int:
     try:
         # on SIGINT, what already reached the readers' queues (a bench's last END) is written too
         spin(lambda: RecorderNode(writer, topics, name=args.node_name), ['recorder', *ros_args],
-             drain=lambda nodes: nodes[0].count if nodes else 0, drain_s=DRAIN_S,
-             drain_sentinel=lambda nodes: nodes[0].send_sentinel())
+             on_stop=lambda nodes: nodes[0].drain() if nodes else None)
     finally:
         writer.close()
         print(f'furuta bag record: {args.output} closed', file=sys.stderr)

@@ -11,6 +11,11 @@ import subprocess
 import sys
 
 
+def reader_node_name(recorder_name: str) -> str:
+    """The node that holds a recorder's subscriptions (hidden: it is taken by polls, never spun)."""
+    return f'_{recorder_name}_reader'
+
+
 def start_recorder(output: str, topics: list[str] | tuple[str, ...], node_name: str) -> subprocess.Popen:
     """``furuta bag record`` of ``topics`` into ``output`` as node ``node_name``, a child process."""
     return subprocess.Popen([sys.executable, '-m', 'furuta_bench.bags.recorder_node', '-o', output,
