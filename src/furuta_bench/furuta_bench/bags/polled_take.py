@@ -23,7 +23,11 @@ Taken = tuple[bytes, int]
 
 
 def take_of(subscription: Any) -> Callable[[], Taken | None]:
-    """The take of a raw subscription: (payload, received_ns) or None when its queue is empty."""
+    """The take of a raw subscription: (payload, received_ns) or None when its queue is empty.
+
+    The call rclpy's own executors make for a ready subscription (``Executor._take_subscription``:
+    ``handle.take_message(msg_type, raw)`` inside ``with handle``), made here by the poll.
+    """
     handle, msg_type = subscription.handle, subscription.msg_type
 
     def take() -> Taken | None:
