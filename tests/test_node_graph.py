@@ -21,7 +21,7 @@ from graph import FURUTA, Graph, read_lines_in_background, spin_until  # noqa: E
 from std_srvs.srv import Trigger  # noqa: E402
 
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
-from furuta_ros_support.ros_plumbing import state_message, torque_message  # noqa: E402
+from furuta_ros_support.ros_plumbing import stamp_ns, state_message, torque_message  # noqa: E402
 
 
 def test_closed_loop_lockstep_keeps_the_pendulum_up_and_switches_the_model_live(
@@ -130,7 +130,7 @@ def test_plant_sim_counts_in_its_statistics_every_state_stamped_before_them(
     answering = [True]
 
     def on_state(m: FurutaState) -> None:
-        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        ns = stamp_ns(m.header)
         stamps.append(ns)
         if answering[0]:
             commands.publish(torque_message(ns, 0.0))
@@ -139,8 +139,7 @@ def test_plant_sim_counts_in_its_statistics_every_state_stamped_before_them(
         for st in m.status:
             if st.name == 'plant_sim':
                 values = {kv.key: kv.value for kv in st.values}
-                statuses.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
-                                 st.level, int(values['periods'])))
+                statuses.append((stamp_ns(m.header), st.level, int(values['periods'])))
     monitor.create_subscription(FurutaState, '/furuta/measured_state', on_state, 1000)
     monitor.create_subscription(DiagnosticArray, '/furuta/status', on_status, 100)
     with Graph(ros_env, tmp_path) as graph:
