@@ -22,10 +22,12 @@ benchmarks/bench_graph.py prints these rows beside the real nodes' figures in on
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 
 ROLES = ('plant', 'observer', 'estimator', 'controller')
 
@@ -62,14 +64,15 @@ def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = F
         applied_pub = publisher(WrenchStamped, '/furuta/applied_torque')
         clock_pub = node.create_publisher(Clock, '/clock', 10)
         last = {'sent': 0, 'seen': -1}
+        period_ns = round(1e9 / rate)  # stamps one period apart, as plant_sim's simulated time
 
         def step() -> None:  # what plant_sim publishes per step, in its order
-            last['sent'] += 1
+            last['sent'] += period_ns
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(last['sent'], 1_000_000_000)
             clock_pub.publish(clock)
             state_pub.publish(cdr.encode_state(last['sent'], (0.0, 0.0, 0.0, 0.0)))
-            applied_pub.publish(cdr.encode_torque(last['sent'] - 1, 0.0))
+            applied_pub.publish(cdr.encode_torque(last['sent'] - period_ns, 0.0))
 
         def on_step_command(payload: bytes) -> None:
             if cdr.decode_torque(payload)[0] == last['sent']:
@@ -125,6 +128,7 @@ def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = F
                 for old in [k for k in pending if k < ns]:
                     del pending[old]
                 cmd_pub.publish(cdr.encode_torque(ns, 0.0))
+                stats['commands'] += 1
         need = 2 if sync == 'same_stamp' else 1
         sub(FurutaState, '/furuta/measured_state', lambda p: on_any(cdr.decode_state(p)[0], need),
             CONTRACT_QOS)
@@ -141,21 +145,24 @@ def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str
     from rclpy.experimental import EventsExecutor
 
     rclpy.init()
-    stats = {'periods': 0, 'missed': 0}
+    stats = {'periods': 0, 'missed': 0, 'commands': 0}
     nodes = [bare_node(role, rate, sync, stats, lockstep) for role in roles]
     executor = EventsExecutor()
     for node in nodes:
         executor.add_node(node)
     deadline = time.monotonic() + seconds
     marks = []
+    # the plant counts the periods; without it (a real plant_sim beside bare nodes) the
+    # controller's commands do, one a step in lockstep
+    counted = 'periods' if 'plant' in roles else 'commands' if 'controller' in roles else None
     while rclpy.ok() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)
-        if 'plant' in roles and not marks and stats['periods'] > 0:
+        if counted and not marks and stats[counted] > 0:
             marks.append((dict(stats), time.monotonic()))
-    if 'plant' in roles and marks:
+    if counted and marks:
         (s0, t0) = marks[0]
         with open(out, 'w') as f:
-            f.write(f"{stats['periods'] - s0['periods']} {stats['missed'] - s0['missed']} "
+            f.write(f"{stats[counted] - s0[counted]} {stats['missed'] - s0['missed']} "
                     f'{time.monotonic() - t0}\n')
     for node in nodes:
         node.destroy_node()
@@ -170,27 +177,37 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = False,
-        lockstep: bool = False) -> dict:
-    """The four bare nodes for ``seconds`` (after 5 s of start-up); figures of the window.
+        lockstep: bool = False, real: dict[str, Callable[[dict], subprocess.Popen]] | None = None,
+        startup_s: float = 5.0) -> dict:
+    """The four bare nodes for ``seconds`` (after ``startup_s`` of start-up); figures of the window.
 
     Four processes, or with ``composed`` one process holding all four on one executor;
     ``lockstep``: steps as fast as the chain answers (``rate_hz`` is then steps per second).
+    ``real``: roles whose loop node runs instead of the bare one, each started by its function
+    of the environment (benchmarks/bench_lockstep_swap.py); stopped with SIGINT after the window.
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    real = real or {}
     out = tempfile.mktemp(prefix='floor_')
-    startup_s = 5.0
     groups = [','.join(ROLES)] if composed else list(ROLES)
-    procs = [subprocess.Popen([sys.executable, __file__, '--role', group, str(rate), sync,
-                               str(seconds + startup_s + (0.0 if 'plant' in group else 2.0)), out,
-                               'lockstep' if lockstep else 'realtime'],
-                              env=env) for group in groups]
-    time.sleep(startup_s)
-    cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
-    time.sleep(seconds - 0.5)
-    cpu = [(cpu_seconds(p.pid) - c) / (time.monotonic() - t0) for p, c in zip(procs, cpu0, strict=True)]
-    for p in procs:
-        p.wait(timeout=60)
+    procs = [real[group](env) if group in real else subprocess.Popen(
+        [sys.executable, __file__, '--role', group, str(rate), sync,
+         str(seconds + startup_s + (0.0 if 'plant' in group else 2.0)), out,
+         'lockstep' if lockstep else 'realtime'], env=env, start_new_session=True) for group in groups]
+    try:
+        time.sleep(startup_s)
+        cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+        time.sleep(seconds - 0.5)
+        cpu = [(cpu_seconds(p.pid) - c) / (time.monotonic() - t0) for p, c in zip(procs, cpu0, strict=True)]
+        for group, p in zip(groups, procs, strict=True):
+            if group not in real:
+                p.wait(timeout=60)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+                p.wait(timeout=30)
     with open(out) as f:
         periods, missed, wall = (float(v) for v in f.read().split())
     os.unlink(out)

@@ -11,7 +11,8 @@ into one bag through its recorder process. Figures (furuta_bench.analysis.soak):
 - plant_sim's missed periods in the first and the last 10 minutes of the bench's run (half the run
   each when it is shorter than 20 minutes): the last no worse than the first + 0.05 points;
 - the bag: the states it holds against the periods plant_sim counted over the same stamps (equal),
-  and every planned window scored, with no problem reported.
+  and every planned window scored, with no problem reported;
+- the pendulum held (|θ| in plant_sim's statistics below π/2 throughout) and no controller fault.
 
 Memory is sampled every 10 s until the bench's last END marker (the bench then reads the whole bag
 to score it, which is not growth). Prints every figure and exits 1 when a criterion fails.
@@ -34,7 +35,7 @@ import time
 import bench_graph
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 
 from furuta_bench.analysis import score
@@ -51,6 +52,7 @@ from furuta_ros_support.ros_plumbing import MARKER_QOS
 CYCLES, SCHEMES, SETTLE_S = ('zero', 'step', 'chirp'), ('none', 'lugre_freidovich'), 2.0
 GAP_NOTE = 'states missing inside it'  # score.score_bag's note on a window with gaps
 RSS_EVERY_S, BASELINE_S, RSS_LIMIT_PERCENT, MISSED_SLACK_POINTS = 10.0, 60.0, 5.0, 0.05
+FALLEN_RAD = math.pi / 2  # a pendulum past horizontal has fallen
 
 
 def plan(minutes: float) -> tuple[float, int]:
@@ -91,7 +93,8 @@ class SoakWatch:
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node('soak', context=self.context)
         self.plant: list[PlantSample] = []
-        self.theta: list[float] = []
+        self.theta: list[tuple[int, float]] = []  # (stamp [ns], plant_sim's θ [rad])
+        self.faults: dict[str, int] = {}  # each controller fault's text: stamp it was first seen [ns]
         self.ends = 0
         self.node.create_subscription(DiagnosticArray, '/furuta/status', self._on_status, 100)
         self.node.create_subscription(CycleMarker, '/furuta/cycle', self._on_marker, MARKER_QOS)
@@ -99,12 +102,14 @@ class SoakWatch:
         self.executor.add_node(self.node)
 
     def _on_status(self, msg: DiagnosticArray) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         for s in msg.status:
             if s.name == 'plant_sim':
                 v = {kv.key: kv.value for kv in s.values}
-                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
                 self.plant.append(PlantSample(stamp, int(float(v['periods'])), int(float(v['missed']))))
-                self.theta.append(float(v['theta']))
+                self.theta.append((stamp, float(v['theta'])))
+            elif s.name == 'controller' and s.level == DiagnosticStatus.ERROR:
+                self.faults.setdefault(s.message, stamp)
 
     def _on_marker(self, msg: CycleMarker) -> None:
         self.ends += msg.event == CycleMarker.END
@@ -136,6 +141,8 @@ class SoakResult:
     span_s: float
     recorded: dict[str, tuple[int, int]]  # topic: (in the bag, published)
     theta_max: float
+    fell_after_s: float | None  # first plant_sim status with |θ| > FALLEN_RAD, after the bench started
+    faults: dict[str, float]  # the controller's faults: when each was first reported [s after the start]
     over_limits: list[str]  # memory growth, missed periods: the benchmark's to judge
     incomplete: list[str]  # the bench's windows, the bag, its scoring: the suite asserts these
 
@@ -226,8 +233,15 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
     others = [p for p in problems if GAP_NOTE not in p]
     if len(good) != windows or others:
         incomplete.append(f'{len(good)} of {windows} windows scored; problems: {others[:3]}')
+    fell_after_s = next(((t - start_ns) * 1e-9 for t, theta in watch.theta if abs(theta) > FALLEN_RAD), None)
+    if fell_after_s is not None:
+        over_limits.append(f'the pendulum fell {fell_after_s:.0f} s after the start '
+                           f'(|θ| > {FALLEN_RAD:.2f} rad)')
+    faults = {text: (t - start_ns) * 1e-9 for text, t in watch.faults.items()}
+    over_limits += [f'controller fault {t:.0f} s after the start: {text}' for text, t in faults.items()]
     return SoakResult(minutes, rate_hz, windows, len(good), len(gaps), rss, missed_first, missed_last, span_s,
-                      recorded, max(map(abs, watch.theta), default=float('nan')), over_limits, incomplete)
+                      recorded, max((abs(theta) for _, theta in watch.theta), default=float('nan')),
+                      fell_after_s, faults, over_limits, incomplete)
 
 
 def report(r: SoakResult) -> str:
@@ -244,6 +258,9 @@ def report(r: SoakResult) -> str:
     lines.append(f'  windows scored {r.windows_scored} of {r.windows_planned} ({r.windows_with_gaps} with '
                  'states the plant skipped: its timer ran late); '
                  f'largest |θ| in plant_sim statistics {r.theta_max:.3f} rad')
+    held = 'held' if r.fell_after_s is None else f'fell {r.fell_after_s:.0f} s after the start'
+    faults = '; '.join(f'{t:.0f} s: {text}' for text, t in r.faults.items()) or 'none'
+    lines.append(f'  pendulum: {held}; controller faults: {faults}')
     lines.append('  verdict: ' + ('ok' if not r.failures else '; '.join(r.failures)))
     return '\n'.join(lines)
 

@@ -37,6 +37,10 @@ SPECS = [
 ]
 
 
+#: the shortest interval between two log lines about measured jumps [s]
+JUMP_LOG_EVERY_S = 1.0
+
+
 @dataclasses.dataclass(frozen=True)
 class ObserverSettings:
     """Parameter snapshot."""
@@ -89,8 +93,11 @@ class ObserverNode(Node):
         elif self._previous is not None:
             self._observer.update(*self._previous, self._torque - self._friction)
             if self._observer.restart_on_jump(phi, theta):
+                # at most one line a second: an arm spinning away after a fall jumps every period,
+                # and a line per period (24 MB of log in 20 min) loads the machine the loop runs on
                 self.get_logger().warning(f'measured angles jumped to φ = {phi:.3f}, θ = {theta:.3f} rad: '
-                                          f'estimate restarted there ({self._observer.restarts} so far)')
+                                          f'estimate restarted there ({self._observer.restarts} so far)',
+                                          throttle_duration_sec=JUMP_LOG_EVERY_S)
         self._previous = (phi, theta)
         self._pub.publish(ns, self._observer.x_hat)
 
