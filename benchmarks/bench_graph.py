@@ -89,18 +89,21 @@ def start_graph(mode: str, rate: float, domain: int, sync: str, priority: int,
                                   '--params-file', params, '-p', f'sample_time:={1.0 / rate}'],
                                  env=env, stdout=log, stderr=subprocess.STDOUT,
                                  start_new_session=True)], logdir
+    procs = [start(env, logdir, *args) for args in node_arguments(mode, rate, sync, priority).values()]
+    return procs, logdir
+
+
+def node_arguments(mode: str, rate: float, sync: str, priority: int) -> dict[str, tuple[str, ...]]:
+    """Package, executable and parameters of each loop node in ``mode``, by name (NODES' order)."""
     sim_time = 'use_sim_time:=true' if mode == 'lockstep' else 'use_sim_time:=false'
     period = f'sample_time:={1.0 / rate}'
     rt = f'realtime_priority:={priority}'
     rt_observer = f'realtime_priority:={max(0, priority - 10) if priority else 0}'
-    procs = [start(env, logdir, 'furuta_plant_sim', 'plant_sim', f'clock_mode:={mode}',
-                   f'rate_hz:={rate}', rt),
-             # observer and estimator keep no time of their own: no /clock for them
-             start(env, logdir, 'furuta_controller', 'observer', period, rt_observer),
-             start(env, logdir, 'furuta_friction', 'friction_estimator', period, rt),
-             start(env, logdir, 'furuta_controller', 'controller', sim_time, period,
-                   f'friction_sync:={sync}', rt)]
-    return procs, logdir
+    return {'plant_sim': ('furuta_plant_sim', 'plant_sim', f'clock_mode:={mode}', f'rate_hz:={rate}', rt),
+            # observer and estimator keep no time of their own: no /clock for them
+            'observer': ('furuta_controller', 'observer', period, rt_observer),
+            'friction_estimator': ('furuta_friction', 'friction_estimator', period, rt),
+            'controller': ('furuta_controller', 'controller', sim_time, period, f'friction_sync:={sync}', rt)}
 
 
 def wait_for_loop(node) -> dict[str, float]:

@@ -26,14 +26,9 @@ STARTUP_S = 15.0
 
 
 def start_real(role: str, rate: float, sync: str, logdir: str, env: dict):
-    """The loop node standing for ``role`` in lockstep, with bench_graph.start_graph's arguments."""
-    period = f'sample_time:={1.0 / rate}'
-    args = {'plant': ('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep', f'rate_hz:={rate}'),
-            'observer': ('furuta_controller', 'observer', period),
-            'estimator': ('furuta_friction', 'friction_estimator', period),
-            'controller': ('furuta_controller', 'controller', 'use_sim_time:=true', period,
-                           f'friction_sync:={sync}')}[role]
-    return bench_graph.start(env, logdir, *args)
+    """The loop node standing for ``role`` in lockstep, started as bench_graph.start_graph starts it."""
+    arguments = bench_graph.node_arguments('lockstep', rate, sync, 0)[ROLE_NODE[role]]
+    return bench_graph.start(env, logdir, *arguments)
 
 
 def line(label: str, r: dict) -> str:

@@ -47,7 +47,7 @@ from furuta_bench.analysis.soak import (
 )
 from furuta_bench.bags.bagread import furuta_states, read_bag, wrench_torques
 from furuta_interfaces.msg import CycleMarker
-from furuta_ros_support.ros_plumbing import MARKER_QOS
+from furuta_ros_support.ros_plumbing import MARKER_QOS, stamp_ns
 
 CYCLES, SCHEMES, SETTLE_S = ('zero', 'step', 'chirp'), ('none', 'lugre_freidovich'), 2.0
 GAP_NOTE = 'states missing inside it'  # score.score_bag's note on a window with gaps
@@ -102,7 +102,7 @@ class SoakWatch:
         self.executor.add_node(self.node)
 
     def _on_status(self, msg: DiagnosticArray) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_ns(msg.header)
         for s in msg.status:
             if s.name == 'plant_sim':
                 v = {kv.key: kv.value for kv in s.values}
