@@ -34,6 +34,8 @@ import bench_graph_floor
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 
+from furuta_ros_support.ros_plumbing import stamp_ns
+
 FURUTA = os.path.join(os.environ.get('VIRTUAL_ENV', '.venv'), 'bin', 'furuta')
 
 
@@ -55,7 +57,7 @@ def plant_status(node, seconds: float) -> dict[str, float]:
         for s in msg.status:
             if s.name == 'plant_sim':
                 latest.update({kv.key: float(kv.value) for kv in s.values})
-                latest['stamp_s'] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                latest['stamp_s'] = 1e-9 * stamp_ns(msg.header)
 
     sub = node.create_subscription(DiagnosticArray, '/furuta/status', on_status, 10)
     deadline = time.monotonic() + seconds

@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from furuta_bench.faults.param_storm import StormJudge, storm_plan
 from furuta_bench.faults.storm_node import StormNode
+from furuta_ros_support.ros_plumbing import stamp_ns
 
 
 class PlantStatus:
@@ -43,7 +44,7 @@ class PlantStatus:
         for s in msg.status:
             if s.name == 'plant_sim':
                 self.latest = {kv.key: float(kv.value) for kv in s.values}
-                self.latest['stamp_s'] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                self.latest['stamp_s'] = 1e-9 * stamp_ns(msg.header)
 
 
 def spin_for(executor: SingleThreadedExecutor, seconds: float) -> None:

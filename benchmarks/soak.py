@@ -14,6 +14,11 @@ into one bag through its recorder process. Figures (furuta_bench.analysis.soak):
   and every planned window scored, with no problem reported;
 - the pendulum held (|θ| in plant_sim's statistics below π/2 throughout) and no controller fault.
 
+Beside them, not judged: each process's nice value (the bench's parameter, which its recorder
+inherits) and how much of one core its threads ran and waited for a CPU after the first minute
+(/proc schedstat): a wait near or above the run time is a machine short of CPU, where a loop
+node's stall comes from.
+
 Memory is sampled every 10 s until the bench's last END marker (the bench then reads the whole bag
 to score it, which is not growth). Prints every figure and exits 1 when a criterion fails.
 
@@ -69,6 +74,36 @@ def rss_kib(pid: int) -> int | None:
             return next(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
     except (FileNotFoundError, ProcessLookupError, StopIteration):
         return None
+
+
+def nice_of(pid: int) -> int | None:
+    """Nice value of ``pid``'s main thread (/proc/PID/stat); None once it has ended."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return int(f.read().rsplit(')', 1)[1].split()[16])
+    except (FileNotFoundError, ProcessLookupError, IndexError, ValueError):
+        return None
+
+
+def schedstat_ns(pid: int) -> tuple[int, int] | None:
+    """Time ``pid``'s threads have run and waited for a CPU, summed [ns] (/proc/PID/task/*/schedstat).
+
+    The wait is time runnable but not running: on a machine short of CPU it is where a loop
+    node's stall goes (threads that ended are not counted, so read it as a rate between samples).
+    """
+    run = wait = 0
+    try:
+        tasks = os.listdir(f'/proc/{pid}/task')
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    for tid in tasks:
+        try:
+            with open(f'/proc/{pid}/task/{tid}/schedstat') as f:
+                fields = f.read().split()
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        run, wait = run + int(fields[0]), wait + int(fields[1])
+    return run, wait
 
 
 def group_members(pgid: int) -> list[int]:
@@ -136,6 +171,8 @@ class SoakResult:
     windows_scored: int
     windows_with_gaps: int
     rss: dict[str, tuple[int, int, float]]  # name: (KiB at the baseline, largest after, growth %)
+    nice: dict[str, int]  # name: its nice value (the bench and its recorder below the loop)
+    sched: dict[str, tuple[float, float]]  # name: (ran, waited for a CPU) [% of one core] after 60 s
     missed_first: float
     missed_last: float
     span_s: float
@@ -162,6 +199,8 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
     names = list(bench_graph.NODES)
     watch = SoakWatch(domain)
     samples: dict[str, list[tuple[float, int]]] = {}
+    nice: dict[str, int] = {}
+    sched_samples: dict[str, list[tuple[float, int, int]]] = {}
     over_limits: list[str] = []
     incomplete: list[str] = []
     try:
@@ -185,6 +224,10 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
                     label = name if pid == proc.pid else f'{name}_recorder'
                     if (kib := rss_kib(pid)) is not None:
                         samples.setdefault(label, []).append((elapsed, kib))
+                    if (value := nice_of(pid)) is not None:
+                        nice[label] = value
+                    if (ns := schedstat_ns(pid)) is not None:
+                        sched_samples.setdefault(label, []).append((elapsed, *ns))
             watch.spin(RSS_EVERY_S)
         end_ns = watch.node.get_clock().now().nanoseconds
         if watch.ends < windows:
@@ -209,6 +252,12 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
         rss[label] = (later[0] if later else 0, max(later) if later else 0, growth)
         if not growth < RSS_LIMIT_PERCENT:
             over_limits.append(f'{label}: resident memory grew {growth:.1f} % after the first minute')
+    sched = {}
+    for label, series in sched_samples.items():
+        later = [x for x in series if x[0] >= BASELINE_S]
+        if len(later) >= 2 and later[-1][0] > later[0][0]:
+            wall_ns = (later[-1][0] - later[0][0]) * 1e9
+            sched[label] = tuple(100.0 * (later[-1][k] - later[0][k]) / wall_ns for k in (1, 2))
     read = read_bag(bag, topics=['/furuta/measured_state', '/furuta/applied_torque'])
     incomplete += [f'bag: {p}' for p in read.problems]
     recorded = {}
@@ -239,9 +288,9 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
                            f'(|θ| > {FALLEN_RAD:.2f} rad)')
     faults = {text: (t - start_ns) * 1e-9 for text, t in watch.faults.items()}
     over_limits += [f'controller fault {t:.0f} s after the start: {text}' for text, t in faults.items()]
-    return SoakResult(minutes, rate_hz, windows, len(good), len(gaps), rss, missed_first, missed_last, span_s,
-                      recorded, max((abs(theta) for _, theta in watch.theta), default=float('nan')),
-                      fell_after_s, faults, over_limits, incomplete)
+    theta_max = max((abs(theta) for _, theta in watch.theta), default=float('nan'))
+    return SoakResult(minutes, rate_hz, windows, len(good), len(gaps), rss, nice, sched, missed_first,
+                      missed_last, span_s, recorded, theta_max, fell_after_s, faults, over_limits, incomplete)
 
 
 def report(r: SoakResult) -> str:
@@ -250,7 +299,11 @@ def report(r: SoakResult) -> str:
              f'({r.windows_planned} windows), recorder on; {os.cpu_count()} cores']
     for label, (base, peak, growth) in sorted(r.rss.items()):
         lines.append(f'  RSS {label:<22} {base / 1024:7.1f} MiB at {BASELINE_S:.0f} s, largest after '
-                     f'{peak / 1024:7.1f} MiB: {growth:+.2f} % (limit {RSS_LIMIT_PERCENT:g} %)')
+                     f'{peak / 1024:7.1f} MiB: {growth:+.2f} % (limit {RSS_LIMIT_PERCENT:g} %); '
+                     f'nice {r.nice.get(label, "?")}')
+    for label, (ran, waited) in sorted(r.sched.items()):
+        lines.append(f'  CPU {label:<22} ran {ran:5.1f} %, waited for a CPU {waited:5.1f} % of one core '
+                     '(its threads summed, after the first minute)')
     lines.append(f'  missed periods: first {r.span_s:.0f} s {r.missed_first:.3f} %, last {r.span_s:.0f} s '
                  f'{r.missed_last:.3f} % (limit first + {MISSED_SLACK_POINTS} points)')
     for topic, (got, published) in r.recorded.items():

@@ -42,3 +42,6 @@ def test_a_two_minute_soak_leaves_a_complete_bag_whose_windows_all_score(
     assert result.windows_scored == result.windows_planned == 6
     assert set(result.rss) == PROCESSES
     assert all(math.isfinite(growth) for _, _, growth in result.rss.values()), result.rss
+    # the bench's default nice, inherited by the recorder it starts; the loop's nodes at 0
+    assert result.nice == {name: 5 if name.startswith('bench') else 0 for name in PROCESSES}, result.nice
+    assert set(result.sched) == PROCESSES and all(ran > 0 for ran, _ in result.sched.values()), result.sched

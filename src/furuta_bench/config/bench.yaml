@@ -20,3 +20,4 @@ bench:
     shutdown_when_done: true  # exit after the last window
     score_bags: ''  # bags to score instead of running the plan, separated by ":" ("": run it; the bag it records is scored at its end, score.json and the Q11 plot beside the bag)
     wait_for_catch: false  # start the plan once the controller reports the balance phase on /furuta/status (a swing-up stays out of the windows)
+    nice: 5  # nice value of the bench and the recorder it starts, 0-19: when the machine is short of CPU the loop nodes (at 0) come first (docs/graph_cost.md) [0 .. 19]

@@ -8,13 +8,11 @@ friction model as ``ros2 param set /friction_estimator model ...`` does and wait
 ``record_bag`` it starts a recorder (its own process, crash-safe), closes it at the end and
 scores the bag as ``furuta score`` does: the table in its log, ``<bag>.score.json`` and
 ``<bag>.q11.png`` beside it; ``score_bags`` scores given bags instead of running the plan. The
-plan is fixed at start: its parameters are read-only.
-
+plan is fixed at start (read-only parameters). Both run at ``nice``: the loop first on a busy machine.
 With ``experiment`` an identification experiment (ramp, constant, presliding, p_oscillation,
 velocity; chapter 4) the bench drives /furuta/arm_torque itself, one run per entry of ``levels``
 and repeat, against plant_sim with ``pendulum:=detached`` or the device without its pendulum;
-the markers carry the kind and level, for ``furuta identify BAG``. The sequences are
-:mod:`furuta_bench.sequencer`'s (pure, tested alone).
+the markers carry the kind and level, for ``furuta identify BAG`` (:mod:`furuta_bench.sequencer`).
 """
 
 from __future__ import annotations
@@ -35,6 +33,7 @@ from furuta_ros_support.ros_plumbing import (
     MARKER_QOS,
     StatePublisher,
     TorquePublisher,
+    apply_nice,
     cycle_marker_message,
     declare_read_only,
     set_string_parameter,
@@ -52,6 +51,7 @@ class BenchNode(Node):
     def __init__(self) -> None:
         super().__init__('bench')
         values = declare_read_only(self, seq.BENCH_SPECS)  # the plan is fixed once the bench runs
+        apply_nice(self, values['nice'])  # before the recorder starts: it inherits the value
         self.sequencer = seq.sequencer_from_parameters(values)
         self.identifying = values['experiment'] != 'cycles'
         if self.identifying:

@@ -302,4 +302,6 @@ BENCH_SPECS = [
               'beside the bag)'),
     ParamSpec('wait_for_catch', False, 'start the plan once the controller reports the balance '
               'phase on /furuta/status (a swing-up stays out of the windows)'),
+    ParamSpec('nice', 5, 'nice value of the bench and the recorder it starts, 0-19: when the machine '
+              'is short of CPU the loop nodes (at 0) come first (docs/graph_cost.md)', 0, 19),
 ]

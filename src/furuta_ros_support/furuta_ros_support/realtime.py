@@ -1,4 +1,7 @@
-"""Real-time scheduling of a node's process (Linux SCHED_FIFO), what ros2_control does for its loop.
+"""Scheduling of a node's process: real time for the loop, a lower share for what serves it.
+
+Real time is Linux SCHED_FIFO, what ros2_control does for its loop; the lower share is a nice
+value (the bench and its recorder, :func:`lower_priority`).
 
 On a 2-core machine, four Python node processes at 1 kHz each spend about a third of a core on
 message delivery; under the normal scheduler a node whose state has just arrived waits behind
@@ -19,6 +22,9 @@ import os
 
 #: highest SCHED_FIFO priority on Linux
 MAX_PRIORITY = 99
+#: highest (weakest) nice value on Linux
+MAX_NICE = 19
+AUTOGROUP = '/proc/self/autogroup'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,3 +109,71 @@ def set_fifo_priority(priority: int) -> SchedulingReport:
             return SchedulingReport(priority, done, exc.strerror or str(exc))
         done += 1
     return SchedulingReport(priority, done)
+
+
+@dataclasses.dataclass(frozen=True)
+class NiceReport:
+    """What :func:`lower_priority` did."""
+
+    nice: int
+    threads: int
+    session: bool  # the session's scheduling group was set too
+    refused: str | None = None
+
+    def message(self) -> str:
+        """One line for the node's log."""
+        if self.refused:
+            return (f'nice = {self.nice} refused by the OS ({self.refused}): running at the '
+                    'nice value it was started with')
+        where = ' and its session\'s scheduling group' if self.session else ''
+        return f'nice {self.nice} on {self.threads} threads{where}'
+
+
+def check_nice(nice: object) -> int:
+    """``nice`` as an int in [0, 19], or ValueError naming the value."""
+    if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= MAX_NICE:
+        raise ValueError(f'nice = {nice!r}: must be an integer in [0, {MAX_NICE}] (0: as the loop)')
+    return nice
+
+
+def lower_priority(nice: int, autogroup: str = AUTOGROUP) -> NiceReport:
+    """Give this process ``nice``: a smaller share of the CPU than the loop's nodes when it is short.
+
+    Linux's nice is per thread: every thread the process has is set, and a thread or process
+    started later inherits its creator's (the bench's recorder). Under autogroup scheduling
+    (``kernel.sched_autogroup_enabled``, on by default) the CPU is shared between sessions first,
+    and a thread's nice weighs only against the threads of its own session; a process that leads
+    its own session (as ``furuta launch`` and the benchmarks start every node) sets its session's
+    group too (``/proc/self/autogroup``), so the weight holds against the loop's nodes beside it.
+    Any user may raise a nice value; lowering one needs privilege, and a refusal is reported.
+
+    Parameters
+    ----------
+    nice : int
+        0-19; each step is about 1.25 times less CPU against a process at 0 when both want it
+        (weight 1024 at 0, 335 at 5, 110 at 10).
+    autogroup : str
+        The session group's control file (for tests).
+
+    Returns
+    -------
+    NiceReport
+        The value, how many threads were set, whether the session's group was, the OS's reason
+        if it refused.
+    """
+    nice = check_nice(nice)
+    done = 0
+    try:
+        for tid in process_threads():
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, nice)
+            except ProcessLookupError:
+                continue  # the thread ended meanwhile
+            done += 1
+        session = os.getsid(0) == os.getpid() and os.path.exists(autogroup)
+        if session:
+            with open(autogroup, 'w') as f:
+                f.write(str(nice))
+    except PermissionError as exc:
+        return NiceReport(nice, done, False, exc.strerror or str(exc))
+    return NiceReport(nice, done, session)

@@ -38,11 +38,12 @@ from .parameter_spec import ParamSpec
 
 #: readers: reliable, depth 10: what the measured rates of the notes were taken with
 CONTRACT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: writers: depth 1000 (1 s at 1 kHz), so a recorder falling behind for a while loses nothing (a
+#: writers: depth 3000 (3 s at 1 kHz), so a recorder falling behind for a while loses nothing (a
 #: reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is
 #: full; depth 100 lost 80 consecutive periods of every topic to a recorder stalled on a loaded
-#: 2-core machine); the loop's readers keep their own short queues
-PUBLISHER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+#: 2-core machine, and the soak's recorder, on a machine short of CPU, received states up to
+#: 1.4 s after their stamps); the loop's readers keep their own short queues
+PUBLISHER_QOS = QoSProfile(depth=3000, reliability=ReliabilityPolicy.RELIABLE)
 #: readers for which every state is one integration step (friction estimator, observer): 1 s at
 #: 1 kHz, so a stall (a busy machine, a new process starting beside it) is caught up in order
 #: instead of skipping samples; depth 10 lost 30 and 255 states of a played bag on a CI machine
@@ -347,6 +348,16 @@ def apply_realtime_priority(node: Node) -> None:
         node.get_logger().warning(report.message())
     elif report.priority:
         node.get_logger().info(report.message())
+
+
+def apply_nice(node: Node, nice: int) -> None:
+    """Give the node's process (and what it starts after) the nice value ``nice``; log what the OS did.
+
+    For a node that serves the loop rather than being in it (the bench and its recorder): when
+    the machine is short of CPU, the loop's nodes at 0 come first (:func:`realtime.lower_priority`).
+    """
+    report = realtime.lower_priority(nice)
+    (node.get_logger().warning if report.refused else node.get_logger().info)(report.message())
 
 
 class _StopSignal:

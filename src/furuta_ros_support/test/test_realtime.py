@@ -83,3 +83,63 @@ def test_a_refusal_by_the_os_is_reported_not_raised(monkeypatch: pytest.MonkeyPa
     assert report.refused == 'Operation not permitted' and report.threads == 0
     assert 'realtime_priority = 50 refused' in report.message()
     assert 'rtprio' in report.message()
+
+
+@pytest.mark.parametrize('bad', [-1, 20, 2.5, True, '5', None])
+def test_a_bad_nice_value_is_refused_naming_the_parameter_and_value(bad: object) -> None:
+    """Only integers 0-19 are nice values a process may take without privilege."""
+    with pytest.raises(ValueError, match=f'nice = {bad!r}'):
+        realtime.check_nice(bad)
+
+
+NICE_CHILD = textwrap.dedent('''
+    import json, os, subprocess, sys, threading
+    from furuta_ros_support import realtime
+    stop = threading.Event()
+    helpers = [threading.Thread(target=stop.wait) for _ in range(3)]  # as the DDS threads
+    for t in helpers:
+        t.start()
+    report = realtime.lower_priority(int(sys.argv[1]))
+    nices = sorted({os.getpriority(os.PRIO_PROCESS, t) for t in realtime.process_threads()})
+    late = []  # a thread started afterwards inherits the value of its creator
+    t = threading.Thread(target=lambda: late.append(os.getpriority(os.PRIO_PROCESS, 0)))
+    t.start()
+    t.join()
+    child = subprocess.run([sys.executable, '-c', 'import os; print(os.getpriority(os.PRIO_PROCESS, 0))'],
+                           capture_output=True, text=True, check=True)  # as the bench's recorder
+    stop.set()
+    group = open(realtime.AUTOGROUP).read() if os.path.exists(realtime.AUTOGROUP) else None
+    print(json.dumps({'threads': report.threads, 'session': report.session, 'refused': report.refused,
+                      'nices': nices, 'late': late[0], 'child': int(child.stdout), 'group': group}))
+''')
+
+
+@pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='POSIX scheduling API')
+@pytest.mark.parametrize('own_session', [True, False])
+def test_every_thread_and_later_child_gets_the_nice_value(own_session: bool) -> None:
+    """Every thread, a later one and a later child process run at the value.
+
+    A session leader's scheduling group too (Linux autogroup); any other process leaves its
+    session's group as it is.
+    """
+    out = subprocess.run([sys.executable, '-c', NICE_CHILD, '7'], capture_output=True, text=True,
+                         timeout=60, start_new_session=own_session)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got['refused'] is None and got['threads'] >= 4
+    assert got['nices'] == [7] and got['late'] == 7 and got['child'] == 7
+    assert got['session'] == (own_session and got['group'] is not None)
+    if got['session']:
+        assert got['group'].split()[-2:] == ['nice', '7']
+    elif got['group'] is not None:  # the test's own session: untouched
+        assert got['group'] == open(realtime.AUTOGROUP).read()
+
+
+def test_a_nice_refusal_by_the_os_is_reported_not_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Lowering a value needs privilege: the node runs on at the value it had, and says so."""
+    def refuse(which: int, who: int, value: int) -> None:
+        raise PermissionError(13, 'Permission denied')
+    monkeypatch.setattr(os, 'setpriority', refuse, raising=False)
+    report = realtime.lower_priority(5)
+    assert report.refused == 'Permission denied' and report.threads == 0 and not report.session
+    assert 'nice = 5 refused' in report.message()

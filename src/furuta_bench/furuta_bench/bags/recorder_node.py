@@ -40,7 +40,7 @@ LAST_TOPIC = '/furuta/cycle'
 #: the longest a stop spends writing what had arrived before it [s]: under the 5 s a launcher
 #: waits before it escalates, for a recorder that has fallen behind a loaded graph
 DRAIN_S = 3.0
-#: how often the queues are taken [s]: 10 messages a topic at 1 kHz, well inside the 1 s that a
+#: how often the queues are taken [s]: 10 messages a topic at 1 kHz, well inside the 3 s that a
 #: loop writer's history (PUBLISHER_QOS) keeps for a reader that is behind
 POLL_S = 0.01
 
