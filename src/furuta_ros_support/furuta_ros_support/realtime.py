@@ -65,12 +65,16 @@ def freeze_startup_objects() -> int:
     return gc.get_freeze_count()
 
 
+def _check_level(name: str, value: object, highest: int, zero: str) -> int:
+    """``value`` as an int in [0, ``highest``], or ValueError naming ``name`` and the value."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= highest:
+        raise ValueError(f'{name} = {value!r}: must be an integer in [0, {highest}] (0: {zero})')
+    return value
+
+
 def check_priority(priority: object) -> int:
     """``priority`` as an int in [0, 99], or ValueError naming the value."""
-    if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= MAX_PRIORITY:
-        raise ValueError(f'realtime_priority = {priority!r}: must be an integer in [0, {MAX_PRIORITY}] '
-                         '(0: normal scheduling)')
-    return priority
+    return _check_level('realtime_priority', priority, MAX_PRIORITY, 'normal scheduling')
 
 
 def process_threads() -> list[int]:
@@ -131,9 +135,7 @@ class NiceReport:
 
 def check_nice(nice: object) -> int:
     """``nice`` as an int in [0, 19], or ValueError naming the value."""
-    if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= MAX_NICE:
-        raise ValueError(f'nice = {nice!r}: must be an integer in [0, {MAX_NICE}] (0: as the loop)')
-    return nice
+    return _check_level('nice', nice, MAX_NICE, 'as the loop')
 
 
 def lower_priority(nice: int, autogroup: str = AUTOGROUP) -> NiceReport:

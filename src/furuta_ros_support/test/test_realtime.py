@@ -13,20 +13,26 @@ import pytest
 from furuta_ros_support import realtime
 
 
-@pytest.mark.parametrize('bad', [-1, 100, 1.5, True, '50', None])
-def test_a_bad_priority_is_refused_naming_the_parameter_and_value(bad: object) -> None:
-    """Only integers 0-99 are priorities."""
-    with pytest.raises(ValueError, match=f'realtime_priority = {bad!r}'):
-        realtime.check_priority(bad)
+@pytest.mark.parametrize(('check', 'name', 'bad'), [
+    *[(realtime.check_priority, 'realtime_priority', bad) for bad in (-1, 100, 1.5, True, '50', None)],
+    *[(realtime.check_nice, 'nice', bad) for bad in (-1, 20, 2.5, True, '5', None)]])
+def test_a_bad_level_is_refused_naming_the_parameter_and_value(check, name: str, bad: object) -> None:
+    """Only integers 0-99 are priorities, 0-19 nice values a process may take without privilege."""
+    with pytest.raises(ValueError, match=f'{name} = {bad!r}'):
+        check(bad)
 
 
-CHILD = textwrap.dedent('''
-    import json, os, sys, threading
+#: a child's start: three helper threads stand in for the DDS threads
+HELPERS = textwrap.dedent('''
+    import json, os, subprocess, sys, threading
     from furuta_ros_support import realtime
     stop = threading.Event()
     helpers = [threading.Thread(target=stop.wait) for _ in range(3)]  # as the DDS threads
     for t in helpers:
         t.start()
+''')
+
+CHILD = HELPERS + textwrap.dedent('''
     report = realtime.set_fifo_priority(int(sys.argv[1]))
     tids = realtime.process_threads()
     late = []  # a thread started afterwards inherits the policy of its creator
@@ -85,20 +91,7 @@ def test_a_refusal_by_the_os_is_reported_not_raised(monkeypatch: pytest.MonkeyPa
     assert 'rtprio' in report.message()
 
 
-@pytest.mark.parametrize('bad', [-1, 20, 2.5, True, '5', None])
-def test_a_bad_nice_value_is_refused_naming_the_parameter_and_value(bad: object) -> None:
-    """Only integers 0-19 are nice values a process may take without privilege."""
-    with pytest.raises(ValueError, match=f'nice = {bad!r}'):
-        realtime.check_nice(bad)
-
-
-NICE_CHILD = textwrap.dedent('''
-    import json, os, subprocess, sys, threading
-    from furuta_ros_support import realtime
-    stop = threading.Event()
-    helpers = [threading.Thread(target=stop.wait) for _ in range(3)]  # as the DDS threads
-    for t in helpers:
-        t.start()
+NICE_CHILD = HELPERS + textwrap.dedent('''
     report = realtime.lower_priority(int(sys.argv[1]))
     nices = sorted({os.getpriority(os.PRIO_PROCESS, t) for t in realtime.process_threads()})
     late = []  # a thread started afterwards inherits the value of its creator
