@@ -176,6 +176,9 @@ def test_joint_states_and_the_foxglove_view_show_the_states_the_plant_published(
     scene = result['received']['/furuta/scene']
     assert scene and {e['frame_id'] for e in scene[0][1]['entities']} == {link.name for link in robot.links}
     signals = dict(result['received']['/furuta/signals'])
+    bag_torques = {topic: set(bagread.wrench_torques(bagread.read_bag(bag).topics[topic])[1].tolist())
+                   for topic in ('/furuta/arm_torque', '/furuta/applied_torque')}
+    come: dict[str, bool] = {}  # a sample not come yet is left out of the record, never made up
     phis = []
     for log_time, tf in result['received']['/tf']:
         x = by_stamp[log_time]
@@ -187,10 +190,17 @@ def test_joint_states_and_the_foxglove_view_show_the_states_the_plant_published(
                                    robot.joint_map['pendulum_joint'].origin.xyz[0])
         record = signals[log_time]
         assert (record['phi_rad'], record['theta_rad']) == (x[0], x[2])
-        assert isinstance(record['arm_torque_nm'], float) and isinstance(record['applied_torque_nm'], float)
-        assert record['friction_model'] == 'none'
+        for key, topic in (('arm_torque_nm', '/furuta/arm_torque'),
+                           ('applied_torque_nm', '/furuta/applied_torque'), ('friction_model', None)):
+            # each twin is discovered on its own, so one may come after the first states; once come,
+            # every later record has it, and it is a value the loop published
+            assert key in record or not come.get(key), (key, log_time)
+            come[key] = key in record
+            if key in record:
+                assert (record[key] == 'none') if topic is None else (record[key] in bag_torques[topic])
         phis.append(x[0])
     assert len(phis) >= ENOUGH
+    assert all(come.values()) and len(come) == 3, come  # the last record has every signal
     print(f'view: {len(phis)} poses checked, φ from {min(phis):.3f} to {max(phis):.3f} rad')
     assert max(phis) - min(phis) > MOVED_RAD  # the step moved the arm while it was watched
 
