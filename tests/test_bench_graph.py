@@ -174,7 +174,7 @@ def test_recorder_stopped_with_sigint_while_messages_flow_closes_promptly_and_ke
     assert np.all(np.diff(np.asarray(t)) == 2_000_000)  # every state up to the stop, none skipped
 
 
-LOOP_PUBLISHER = pathlib.Path(__file__).parent / 'helpers' / 'loop_publisher.py'
+LOOP_PUBLISHER = pathlib.Path(__file__).parents[1] / 'benchmarks' / 'loop_publisher.py'
 STALL_S, STALLS = 2.0, 3  # under the writers' 3 s history (PUBLISHER_QOS): nothing may be lost
 
 
