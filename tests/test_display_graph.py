@@ -151,7 +151,8 @@ def test_joint_states_and_the_foxglove_view_show_the_states_the_plant_published(
                                                  'joint_states', 'observer', 'plant_sim']
     assert not [p for ps in started_pids(graph_lines).values() for p in ps if alive(p)]
 
-    stamps, states = bagread.furuta_states(bagread.read_bag(bag).topics['/furuta/measured_state'])
+    recorded = bagread.read_bag(bag)
+    stamps, states = bagread.furuta_states(recorded.topics['/furuta/measured_state'])
     by_stamp = {int(t): x for t, x in zip(stamps, states, strict=True)}
 
     robot = urdf.Robot.from_xml_file(str(pathlib.Path(get_package_share_directory('furuta_bench'))
@@ -176,7 +177,7 @@ def test_joint_states_and_the_foxglove_view_show_the_states_the_plant_published(
     scene = result['received']['/furuta/scene']
     assert scene and {e['frame_id'] for e in scene[0][1]['entities']} == {link.name for link in robot.links}
     signals = dict(result['received']['/furuta/signals'])
-    bag_torques = {topic: set(bagread.wrench_torques(bagread.read_bag(bag).topics[topic])[1].tolist())
+    bag_torques = {topic: set(bagread.wrench_torques(recorded.topics[topic])[1].tolist())
                    for topic in ('/furuta/arm_torque', '/furuta/applied_torque')}
     come: dict[str, bool] = {}  # a sample not come yet is left out of the record, never made up
     phis = []
