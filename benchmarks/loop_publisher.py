@@ -2,12 +2,15 @@
 
 Every period one measured and one estimated state, one friction estimate, one commanded and one
 applied torque, all stamped ``n`` ms for the n-th period (counted, not read from a clock, so a
-late tick shifts the times but never leaves a stamp out): a bag that lost a message has a gap.
+late tick shifts the times but never leaves a stamp out): a bag that lost a message has a gap
+(:func:`recorded_stamps`).
 """
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
+from furuta_bench.bags import bagread
 from furuta_interfaces.msg import FrictionEstimate, FurutaState
 from furuta_ros_support import cdr
 from furuta_ros_support.ros_plumbing import PUBLISHER_QOS, spin
@@ -15,6 +18,14 @@ from furuta_ros_support.ros_plumbing import PUBLISHER_QOS, spin
 TOPICS = (('/furuta/measured_state', FurutaState), ('/furuta/estimated_state', FurutaState),
           ('/furuta/friction_estimate', FrictionEstimate), ('/furuta/arm_torque', WrenchStamped),
           ('/furuta/applied_torque', WrenchStamped))
+#: the stamps [ns] of a recorded topic, by its message type
+STAMPS_OF = {FurutaState: bagread.furuta_states, WrenchStamped: bagread.wrench_torques,
+             FrictionEstimate: bagread.friction_estimates}
+
+
+def recorded_stamps(bag: bagread.Bag) -> dict[str, np.ndarray]:
+    """Each topic's stamps in a bag of what this publisher sent, sorted."""
+    return {topic: np.asarray(STAMPS_OF[msg_type](bag.topics[topic])[0]) for topic, msg_type in TOPICS}
 
 
 class LoopPublisher(Node):

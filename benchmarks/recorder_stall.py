@@ -8,9 +8,9 @@ them. After 10 s the recorder is stopped (SIGSTOP) for STALL_S, as a loaded mach
 seconds in the soak, continued, and stopped with SIGINT 12 s later. One publisher and recorder
 pair per stall, one after the other on one ROS domain, as a user records again on the same graph.
 
-Printed per stall and topic: the messages in the bag, those missing between its first and last
-(a gap in the counted stamps), and how many were recorded from after the stall: 0 there means the
-recorder stopped receiving for good.
+Printed per stall and topic (all five recorded): the messages in the bag, those missing between
+its first and last (a gap in the counted stamps), and how many were recorded from after the
+stall: 0 there means the recorder stopped receiving for good.
 """
 
 from __future__ import annotations
@@ -23,21 +23,20 @@ import sys
 import tempfile
 import time
 
+import loop_publisher
 import numpy as np
 
 from furuta_bench.bags import bagread
 
-PUBLISHER = pathlib.Path(__file__).parent / 'loop_publisher.py'
 BEFORE_S, AFTER_S = 10.0, 12.0
-STAMPS = {'/furuta/measured_state': bagread.furuta_states, '/furuta/arm_torque': bagread.wrench_torques,
-          '/furuta/friction_estimate': bagread.friction_estimates}
 
 
 def stall_once(stall_s: float, env: dict[str, str], bag: pathlib.Path) -> float:
     """Publisher and recorder; the recorder stopped for ``stall_s`` after BEFORE_S. When it resumed [s]."""
-    publisher = subprocess.Popen([sys.executable, str(PUBLISHER)], env=env, start_new_session=True)
+    publisher = subprocess.Popen([sys.executable, loop_publisher.__file__], env=env, start_new_session=True)
+    topics = [topic for topic, _ in loop_publisher.TOPICS]
     recorder = subprocess.Popen([sys.executable, '-m', 'furuta_bench.bags.recorder_node', '-o', str(bag),
-                                 *STAMPS], env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                                 *topics], env=env, start_new_session=True, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
     try:
         time.sleep(BEFORE_S)
@@ -62,13 +61,11 @@ def main() -> int:
         for k, stall_s in enumerate(stalls):
             bag = pathlib.Path(tmp) / f'bag{k}'
             resumed = stall_once(stall_s, env, bag)
-            got = bagread.read_bag(bag, list(STAMPS))
+            got = bagread.read_bag(bag)
             figures = []
-            for topic, read in STAMPS.items():
-                td = got.topics[topic]
-                stamps = np.asarray(read(td)[0])
+            for topic, stamps in loop_publisher.recorded_stamps(got).items():
                 lost = int(np.sum(np.diff(stamps) // 1_000_000 - 1)) if len(stamps) > 1 else 0
-                after = int(np.sum(td.times() > (resumed + 1.0) * 1e9))
+                after = int(np.sum(got.topics[topic].times() > (resumed + 1.0) * 1e9))
                 figures.append(f'{topic}: {len(stamps)} recorded, {lost} missing, '
                                f'{after} from 1 s after the stall')
             print(f'stall {k + 1}, {stall_s:g} s: ' + '; '.join(figures), flush=True)

@@ -15,7 +15,12 @@ import pytest
 pytest.importorskip('rclpy')
 
 from bags import anyreader_payloads  # noqa: E402
+from conftest import WORKSPACE  # noqa: E402
 from graph import FURUTA, Graph, wait_for  # noqa: E402
+
+sys.path.insert(0, str(WORKSPACE / 'benchmarks'))
+import loop_publisher  # noqa: E402
+import soak  # noqa: E402
 
 from furuta_bench.analysis import score  # noqa: E402
 from furuta_bench.bags import (
@@ -174,14 +179,7 @@ def test_recorder_stopped_with_sigint_while_messages_flow_closes_promptly_and_ke
     assert np.all(np.diff(np.asarray(t)) == 2_000_000)  # every state up to the stop, none skipped
 
 
-LOOP_PUBLISHER = pathlib.Path(__file__).parents[1] / 'benchmarks' / 'loop_publisher.py'
 STALL_S, STALLS = 2.0, 3  # under the writers' 3 s history (PUBLISHER_QOS): nothing may be lost
-
-
-def resident_mib(pid: int) -> float:
-    """VmRSS of a process [MiB]."""
-    with open(f'/proc/{pid}/status') as status:
-        return next(int(line.split()[1]) for line in status if line.startswith('VmRSS')) / 1024
 
 
 def test_a_stalled_recorder_loses_nothing_and_its_memory_grows_with_its_backlog_once(
@@ -196,33 +194,27 @@ def test_a_stalled_recorder_loses_nothing_and_its_memory_grows_with_its_backlog_
     for the chunk buffers' and the allocator's few-MiB swings seen between readings.
     """
     out = tmp_path / 'stalled'
-    stamps_of = {'/furuta/measured_state': bagread.furuta_states,
-                 '/furuta/estimated_state': bagread.furuta_states,
-                 '/furuta/friction_estimate': bagread.friction_estimates,
-                 '/furuta/arm_torque': bagread.wrench_torques,
-                 '/furuta/applied_torque': bagread.wrench_torques}
     with Graph(ros_env, tmp_path) as graph:
-        rec = start_recorder(graph, out, *stamps_of)
-        publisher = subprocess.Popen([sys.executable, str(LOOP_PUBLISHER)], env=ros_env,
+        rec = start_recorder(graph, out, *(topic for topic, _ in loop_publisher.TOPICS))
+        publisher = subprocess.Popen([sys.executable, loop_publisher.__file__], env=ros_env,
                                      start_new_session=True)
         graph.procs.append(publisher)
         wait_until_recorded(out, '/furuta/arm_torque', 2000, 60)
         time.sleep(3.0)  # past start-up: the baseline is the recorder keeping up
-        rss = [resident_mib(rec.pid)]
+        rss = [soak.rss_kib(rec.pid) / 1024]
         for _ in range(STALLS):
             os.kill(rec.pid, signal.SIGSTOP)
             time.sleep(STALL_S)
             os.kill(rec.pid, signal.SIGCONT)
             time.sleep(5.0)  # it takes well under a second to write the 2 s it missed
-            rss.append(resident_mib(rec.pid))
+            rss.append(soak.rss_kib(rec.pid) / 1024)
         assert publisher.poll() is None  # it published through every stall
         os.killpg(rec.pid, signal.SIGINT)
         assert rec.wait(timeout=30) == 0
     print('recorder RSS [MiB] before and after each stall: ' + ', '.join(f'{r:.1f}' for r in rss))
     got = bagread.read_bag(out)
     assert got.complete and not got.problems, got.problems
-    for topic, read in stamps_of.items():
-        stamps = np.asarray(read(got.topics[topic])[0])
+    for topic, stamps in loop_publisher.recorded_stamps(got).items():
         # from the first recorded period to the last, every one: the stalls cost no message
         assert len(stamps) > STALLS * STALL_S * 500 and np.all(np.diff(stamps) == 1_000_000), topic
     assert max(rss[2:]) - rss[1] <= 3.0, rss
