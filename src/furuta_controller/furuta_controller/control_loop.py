@@ -205,7 +205,7 @@ class StampedControlLoop:
         for buffer in (*self._states.values(), self._friction):  # drop what can no longer match
             for old in [k for k in buffer if k < ns]:
                 del buffer[old]
-        x = np.where(s.observed, estimated, measured)
+        x = tuple(e if o else m for o, e, m in zip(s.observed, estimated, measured, strict=True))
         x_ref = self.references.at(ns)
         if not all_finite([*x, friction, *x_ref]):
             self.latch.trip('non-finite input (state, friction estimate or reference)')

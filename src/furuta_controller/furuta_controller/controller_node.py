@@ -20,6 +20,7 @@ from std_srvs.srv import Trigger
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
+    NodeClock,
     ParameterSnapshot,
     ParamSpec,
     StatusPublisher,
@@ -75,6 +76,7 @@ class ControllerNode(Node):
         self._inputs = InputWatchdog(WATCHDOG_S, ARM_AFTER_STATES)  # each named when it stops
         self._pub = TorquePublisher(self, '/furuta/arm_torque')
         self._status = StatusPublisher(self, 'controller', 'furuta')
+        self._clock_ns = NodeClock(self).now_ns  # a read per state and per estimate
         subscribe_raw(self, 'state', '/furuta/measured_state',
                       lambda ns, x: self._on_state(ns, x, 'measured'), CONTRACT_QOS)
         # the observer's estimate only when some state is fed back from it (saves a message)
@@ -105,9 +107,6 @@ class ControllerNode(Node):
     def _publish(self, sample: tuple[int, float | None] | None) -> None:
         if sample is not None and sample[1] is not None:
             self._pub.publish(*sample)
-
-    def _clock_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
 
     def _latch_stale(self, names: list[str], now: int) -> None:
         s = self.settings.current

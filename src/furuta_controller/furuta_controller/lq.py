@@ -7,6 +7,7 @@ The design model is the linearisation 2.29-2.31 with the net arm torque as the o
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import control
@@ -48,9 +49,14 @@ class LQDesign:
         runner, so both give bit-identical torques.
         """
         u = 0.0
-        for k in range(4):
-            u -= float(self.K[k]) * (float(x[k]) - float(x_ref[k]))
+        for k, x_k, ref_k in zip(self.gains, x, x_ref, strict=False):  # the first four of each
+            u -= k * (float(x_k) - float(ref_k))
         return u
+
+    @functools.cached_property
+    def gains(self) -> tuple[float, ...]:
+        """K as four floats: the law reads them per sample, and a numpy item costs more."""
+        return tuple(self.K.tolist())
 
 
 def arm_input_model(p: FurutaParams) -> tuple[np.ndarray, np.ndarray]:

@@ -92,9 +92,10 @@ class HighGainObserver:
         30 ms and the controller latched on it. Restarting is what the observer does at start
         (velocities unknown); True when it did.
         """
-        x = self.x_hat
-        if np.all(np.isfinite(x)) and abs(phi - x[0]) <= JUMP_RAD and abs(theta - x[2]) <= JUMP_RAD:
-            return False
+        phi_hat, phi_dot_hat, theta_hat, theta_dot_hat = self.x_hat.tolist()  # floats: no numpy per element
+        if (math.isfinite(phi_dot_hat) and math.isfinite(theta_dot_hat)
+                and abs(phi - phi_hat) <= JUMP_RAD and abs(theta - theta_hat) <= JUMP_RAD):
+            return False  # a NaN angle fails its comparison
         self.x_hat = np.array([phi, 0.0, theta, 0.0])
         self.restarts += 1
         return True

@@ -26,6 +26,7 @@ from std_srvs.srv import Trigger
 
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
+    NodeClock,
     ParameterSnapshot,
     StatePublisher,
     StatusPublisher,
@@ -63,6 +64,7 @@ class HwBridgeNode(Node):
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._status = StatusPublisher(self, 'hw_bridge', f'{self.port.port}: {board_description(board)}')
         subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_command, CONTRACT_QOS)
+        self._now = NodeClock(self).now_ns  # read per frame, in the reader thread too
         self._running = True
         self._reader = threading.Thread(target=self._read_loop, name='serial_reader', daemon=True)
         self._reader.start()  # wakes on incoming bytes: no polling timer competing for the CPU
@@ -75,9 +77,6 @@ class HwBridgeNode(Node):
         cleared = self.core.clear()
         response.success, response.message = True, 'cleared: ' + (', '.join(cleared) or 'nothing')
         return response
-
-    def _now(self) -> int:
-        return self.get_clock().now().nanoseconds
 
     def _write(self, frame: CommandFrame | VoltageCommandFrame) -> bool:
         """One frame to the device; a lost line is a fault on the status, not a crash."""

@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
+    NodeClock,
     ParameterSnapshot,
     ParamSpec,
     StatePublisher,
@@ -70,6 +71,7 @@ class PlantSimNode(Node):
         self.core = GraphPlant(s)
         self.plant = self.core.plant
         self.lockstep = self.core.lockstep
+        self._clock_ns = NodeClock(self).now_ns  # a read per period
         self._state_pub = StatePublisher(self, '/furuta/measured_state')
         self._applied_pub = TorquePublisher(self, '/furuta/applied_torque')
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
@@ -85,9 +87,6 @@ class PlantSimNode(Node):
                 self.get_logger().info('normal scheduling: under load some periods will be missed; '
                                        'realtime_priority:=50 on the loop nodes for a real-time run')
         self._publish_state()
-
-    def _clock_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
 
     def _publish_state(self) -> None:
         if self.lockstep:

@@ -28,7 +28,9 @@ wrong; tests compare both paths with rclpy's and rosbags' own serialisation.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import struct
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -36,6 +38,7 @@ import numpy as np
 CDR_LE = b'\x00\x01\x00\x00'
 _HEAD = struct.Struct('<iII')  # sec, nanosec, frame_id length
 _U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')  # sec, nanosec
 
 
 class WireError(ValueError):
@@ -56,6 +59,7 @@ WRENCH = MessageLayout('WrenchStamped', ('frame_id',),
                        ('force_x', 'force_y', 'force_z', 'torque_x', 'torque_y', 'torque_z'))
 FRICTION = MessageLayout('FrictionEstimate', ('frame_id', 'model'), ('torque', 'z', 'velocity_used'))
 LAYOUTS = {layout.name: layout for layout in (STATE, WRENCH, FRICTION)}
+_DOUBLES = {n: struct.Struct(f'<{n}d') for n in {len(layout.doubles) for layout in LAYOUTS.values()}}
 
 
 def align(offset: int, size: int) -> int:
@@ -91,24 +95,51 @@ def read_string(name: str, payload: bytes, offset: int) -> tuple[str, int]:
 
 # --- the per-message path -------------------------------------------------------------------------
 
-def encode(layout: MessageLayout, ns: int, strings: tuple[str, ...], doubles: tuple[float, ...]
-           ) -> bytes:
-    """One payload of ``layout`` stamped ``ns`` [ns]."""
-    if len(strings) != len(layout.strings) or len(doubles) != len(layout.doubles):
-        raise WireError(f'{layout.name}: {len(strings)} strings and {len(doubles)} numbers given '
-                        f'for {len(layout.strings)} and {len(layout.doubles)}')
+def _encode_generic(layout: MessageLayout, ns: int, strings: tuple[str, ...],
+                    doubles: tuple[float, ...]) -> bytes:
+    """One payload of ``layout``, built field by field (what :func:`_packer` compiles)."""
     sec, nanosec = divmod(int(ns), 1_000_000_000)
-    body = bytearray(CDR_LE + struct.pack('<iI', sec, nanosec))
+    body = bytearray(CDR_LE + _STAMP.pack(sec, nanosec))
     for text in strings:
         body += bytes(payload_align(len(body), 4) - len(body))
         raw = text.encode()
         body += _U32.pack(len(raw) + 1) + raw + b'\x00'
     body += bytes(payload_align(len(body), 8) - len(body))
-    return bytes(body) + struct.pack(f'<{len(doubles)}d', *map(float, doubles))
+    return bytes(body) + _DOUBLES[len(doubles)].pack(*doubles)
 
 
-def decode(layout: MessageLayout, payload: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...]]:
-    """(stamp [ns], strings, float64 fields) of one payload of ``layout``."""
+@functools.lru_cache(maxsize=256)
+def _packer(layout: MessageLayout, strings: tuple[str, ...]) -> tuple[struct.Struct, bytes]:
+    """A struct packing a whole payload of ``layout`` with these strings, and their bytes.
+
+    Its fields are the encapsulation, the stamp, the strings' bytes with their padding (the
+    second element: bytes 12 to the float64s) and the float64s: one ``pack`` a message. A
+    publisher's strings are constant, so this is built once per publisher and layout.
+    """
+    template = _encode_generic(layout, 0, strings, (0.0,) * len(layout.doubles))
+    between = template[12:len(template) - 8 * len(layout.doubles)]
+    return struct.Struct(f'<4siI{len(between)}s{len(layout.doubles)}d'), between
+
+
+def encode(layout: MessageLayout, ns: int, strings: tuple[str, ...], doubles: Sequence[float]
+           ) -> bytes:
+    """One payload of ``layout`` stamped ``ns`` [ns]."""
+    if len(strings) != len(layout.strings) or len(doubles) != len(layout.doubles):
+        raise WireError(f'{layout.name}: {len(strings)} strings and {len(doubles)} numbers given '
+                        f'for {len(layout.strings)} and {len(layout.doubles)}')
+    packer, between = _packer(layout, strings)
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return packer.pack(CDR_LE, sec, nanosec, between, *doubles)
+
+
+#: per layout, the last payload read field by field: (its length, its first two bytes, its bytes
+#: from 12 to the float64s), its strings, the float64s' struct and offset (see :func:`decode`)
+_LAST_READ: dict[str, tuple[tuple[int, bytes, bytes], tuple[str, ...], struct.Struct, int]] = {}
+
+
+def _decode_generic(layout: MessageLayout, payload: bytes
+                    ) -> tuple[int, tuple[str, ...], tuple[float, ...], int]:
+    """:func:`decode` field by field, checking each; also the float64s' offset."""
     name, n_doubles = layout.name, len(layout.doubles)
     if len(payload) < 16 or payload[:2] != CDR_LE[:2]:
         raise WireError(f'{name}: not a little-endian CDR payload (first bytes '
@@ -122,13 +153,33 @@ def decode(layout: MessageLayout, payload: bytes) -> tuple[int, tuple[str, ...],
     if offset + 8 * n_doubles > len(payload):
         raise WireError(f'{name}: payload of {len(payload)} bytes is too short for its '
                         f'{n_doubles} float64 fields')
-    values = struct.unpack_from(f'<{n_doubles}d', payload, offset)
-    return sec * 1_000_000_000 + nanosec, tuple(strings), values
+    values = _DOUBLES[n_doubles].unpack_from(payload, offset)
+    return sec * 1_000_000_000 + nanosec, tuple(strings), values, offset
+
+
+def decode(layout: MessageLayout, payload: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...]]:
+    """(stamp [ns], strings, float64 fields) of one payload of ``layout``.
+
+    A payload whose length, encapsulation and bytes up to the float64s (the strings and their
+    padding) equal those of the last one read field by field parses as that one did, and is
+    read with one unpack: a topic's messages differ only in their stamps and numbers.
+    """
+    last = _LAST_READ.get(layout.name)
+    if last is not None:
+        (length, head, between), strings, doubles, offset = last
+        if len(payload) == length and payload[12:offset] == between and payload[:2] == head:
+            sec, nanosec = _STAMP.unpack_from(payload, 4)
+            return sec * 1_000_000_000 + nanosec, strings, doubles.unpack_from(payload, offset)
+    ns, strings, values, offset = _decode_generic(layout, payload)
+    _LAST_READ[layout.name] = ((len(payload), bytes(payload[:2]), bytes(payload[12:offset])), strings,
+                               _DOUBLES[len(layout.doubles)], offset)
+    return ns, strings, values
 
 
 def encode_state(ns: int, x: tuple[float, float, float, float], frame_id: str = '') -> bytes:
     """FurutaState stamped ``ns`` [ns] with (φ, φ̇, θ, θ̇) [rad, rad/s]."""
-    return encode(STATE, ns, (frame_id,), tuple(x[:4]))
+    # an array's items would be numpy scalars, each converted on its own
+    return encode(STATE, ns, (frame_id,), x[:4].tolist() if isinstance(x, np.ndarray) else x[:4])
 
 
 def decode_state(payload: bytes) -> tuple[int, tuple[float, float, float, float]]:

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import signal
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -26,6 +27,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rcl_interfaces.srv import SetParameters
+from rclpy.clock import ClockChange, JumpThreshold, TimeJump
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -55,6 +57,33 @@ MARKER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: the contract's topics published transient local (MARKER_QOS): the recorder and player use it
 TRANSIENT_LOCAL_TOPICS = frozenset({'/furuta/cycle'})
+
+
+class NodeClock:
+    """The node clock's time [ns], read as cheaply as it can be.
+
+    rclpy's ``Clock.now()`` builds a Time object per read: 3 µs in a loop, 18-21 µs a read in
+    the running graph, where a loop node reads it once or twice a period
+    (benchmarks/callback_cpu.py). The node clock is ROS time, which is the system clock
+    (``time.time_ns``, CLOCK_REALTIME as rcutils reads it) unless ROS time is active
+    (``use_sim_time``: the time of /clock). A jump callback on the clock, called when ROS time is
+    activated or deactivated, keeps track of which, so only a node on /clock pays rclpy's read.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._clock = node.get_clock()
+        self._ros_time_active = self._clock.ros_time_is_active
+        self._jump_handle = self._clock.create_jump_callback(  # kept: the callback lives with it
+            JumpThreshold(min_forward=None, min_backward=None, on_clock_change=True),
+            post_callback=self._on_jump)
+
+    def _on_jump(self, jump: TimeJump) -> None:
+        if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+            self._ros_time_active = jump.clock_change == ClockChange.ROS_TIME_ACTIVATED
+
+    def now_ns(self) -> int:
+        """The node clock's now [ns]: what ``node.get_clock().now().nanoseconds`` gives."""
+        return self._clock.now().nanoseconds if self._ros_time_active else time.time_ns()
 
 
 class ParameterSnapshot:

@@ -69,3 +69,24 @@ def test_a_bad_payload_is_refused_naming_the_message(payload: bytes, words: str)
     """Garbage raises WireError (a ValueError) that says which message and what is wrong."""
     with pytest.raises(cdr.WireError, match=f'FurutaState: .*{words}'):
         cdr.decode_state(payload)
+
+
+def test_payloads_read_one_after_another_each_parse_as_their_own() -> None:
+    """A payload like the last one read (same length, other strings or numbers) is not read as it."""
+    sent = [(1, 'ab', 'lugre', 0.5), (2, 'cd', 'lugre', -0.5), (3, 'cd', 'dahl_', 0.25),
+            (4, '', 'lugre_freidovich', 1.0), (5, 'cd', 'dahl_', -1.0)]
+    for ns, frame_id, model, torque in sent:
+        payload = cdr.encode_friction(ns, model, torque, 0.0, 2.0, frame_id)
+        assert cdr.decode_friction(payload) == (ns, model, torque, 0.0, 2.0)
+        assert deserialize(payload, FrictionEstimate).header.frame_id == frame_id
+
+
+@pytest.mark.parametrize('damage', ['string length', 'encapsulation', 'cut'])
+def test_a_bad_payload_after_a_good_one_is_still_refused(damage: str) -> None:
+    """The quick read of a payload like the last one does not let a damaged one through."""
+    good = cdr.encode_state(7, (0.1, 0.2, 0.3, 0.4))
+    assert cdr.decode_state(good) == (7, (0.1, 0.2, 0.3, 0.4))
+    bad = {'string length': good[:12] + b'\xff' + good[13:],
+           'encapsulation': b'\x00\x00' + good[2:], 'cut': good[:-8]}[damage]
+    with pytest.raises(cdr.WireError, match='FurutaState: '):
+        cdr.decode_state(bad)
