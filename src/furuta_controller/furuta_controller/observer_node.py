@@ -2,8 +2,9 @@
 
 On each /furuta/measured_state it advances the estimate by one period with the previous sample's
 angles and the previous control torque without compensation (arm_torque minus the friction
-estimate of that sample, as the thesis feeds the observer), then publishes the estimate with the
-new state's stamp. The per-state choice measured/observed is the controller's (``observed``).
+estimate of that sample, as the thesis feeds the observer: the newest of each stamped before the
+new state, taken when it comes, ros_newest_sample.NewestBefore), then publishes the estimate with
+the new state's stamp. The per-state choice measured/observed is the controller's (``observed``).
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ import numpy as np
 from rclpy.node import Node
 
 from furuta_plant_sim.model import FurutaParams
+from furuta_ros_support.ros_newest_sample import NewestBefore, input_reader_node
 from furuta_ros_support.ros_plumbing import (
-    CONTRACT_QOS,
     REALTIME_PRIORITY,
     SAMPLE_QOS,
     ParameterSnapshot,
@@ -66,19 +67,13 @@ class ObserverNode(Node):
         self._observer: HighGainObserver | None = None
         self._built_from: ObserverSettings | None = None
         self._previous: tuple[float, float] | None = None
-        self._torque = 0.0
-        self._friction = 0.0
         self._pub = StatePublisher(self, '/furuta/estimated_state')
         subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, SAMPLE_QOS)
-        subscribe_raw(self, 'torque', '/furuta/arm_torque', self._on_torque, CONTRACT_QOS)
-        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction,
-                      CONTRACT_QOS)
-
-    def _on_torque(self, ns: int, torque: float) -> None:
-        self._torque = torque
-
-    def _on_friction(self, ns: int, model: str, torque: float, z: float, velocity: float) -> None:
-        self._friction = torque
+        # the previous sample's torque and estimate, taken at each state (no dispatch of their own)
+        self._reader = input_reader_node(self)
+        self._torque = NewestBefore(self, self._reader, 'torque', '/furuta/arm_torque', field=1)
+        self._friction = NewestBefore(self, self._reader, 'friction', '/furuta/friction_estimate',
+                                      field=2)
 
     def _on_state(self, ns: int, x: tuple[float, float, float, float]) -> None:
         phi, _, theta, _ = x
@@ -91,7 +86,8 @@ class ObserverNode(Node):
                                               x0=(phi, 0.0, theta, 0.0))
             self._built_from = s
         elif self._previous is not None:
-            self._observer.update(*self._previous, self._torque - self._friction)
+            control = self._torque.value_before(ns) - self._friction.value_before(ns)
+            self._observer.update(*self._previous, control)
             if self._observer.restart_on_jump(phi, theta):
                 # at most one line a second: an arm spinning away after a fall jumps every period,
                 # and a line per period (24 MB of log in 20 min) loads the machine the loop runs on
@@ -100,6 +96,12 @@ class ObserverNode(Node):
                                           throttle_duration_sec=JUMP_LOG_EVERY_S)
         self._previous = (phi, theta)
         self._pub.publish(ns, self._observer.x_hat)
+
+
+    def destroy_node(self) -> None:
+        """Destroy the readers' node with this one."""
+        self._reader.destroy_node()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

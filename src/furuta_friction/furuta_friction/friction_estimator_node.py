@@ -1,7 +1,8 @@
 """friction_estimator node: any model of furuta_friction on the graph, switchable live.
 
 Subscribes /furuta/measured_state or /furuta/estimated_state (``velocity_source``),
-/furuta/reference and /furuta/arm_torque; publishes /furuta/friction_estimate with the stamp of
+/furuta/reference and /furuta/arm_torque (the newest torque stamped before each state, taken
+when the state comes: ros_newest_sample.NewestBefore); publishes /furuta/friction_estimate with the stamp of
 the state it used. ``ros2 param set /friction_estimator model lugre_freidovich`` switches the model
 without a restart; the new model takes over the old one's internal state (a dynamic model's z, or
 a static estimate clipped to the new stiction levels), so the output moves to the new model's
@@ -20,6 +21,7 @@ from std_srvs.srv import Trigger
 from furuta_interfaces.msg import FrictionEstimate
 from furuta_ros_support import cdr
 from furuta_ros_support.references_by_stamp import ReferencesByStamp
+from furuta_ros_support.ros_newest_sample import NewestBefore, input_reader_node
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     SAMPLE_QOS,
@@ -52,14 +54,13 @@ class FrictionEstimatorNode(Node):
         self.create_timer(1.0, lambda: self._status.publish([], self._status_values(self._estimator)))
         self.create_service(Trigger, '~/write_adapted', self._on_write_adapted)
         self._references = ReferencesByStamp()  # the one in force at each state's stamp
-        self._last_torque = 0.0
         self._pub = RawPublisher(self, FrictionEstimate, '/furuta/friction_estimate')
         self._state_subscriptions: list = []
         self._innovation = ArmInnovation()
         self._subscribe(self._active.velocity_source, self._active.model == 'lugre_adaptive')
         subscribe_raw(self, 'state', '/furuta/reference', self._references.add, CONTRACT_QOS)
-        subscribe_raw(self, 'torque', '/furuta/arm_torque',
-                      lambda ns, u: setattr(self, '_last_torque', u), CONTRACT_QOS)
+        self._reader = input_reader_node(self)  # the torque is taken at each state, not dispatched
+        self._torque = NewestBefore(self, self._reader, 'torque', '/furuta/arm_torque', field=1)
         # a swing-up has no reference to track: the closed-loop observers get no tracking error
         # until the controller balances (as on the runner; here the status's 10 Hz later)
         self._tracking = True
@@ -105,7 +106,7 @@ class FrictionEstimatorNode(Node):
                 self.get_logger().info(f'friction model now {settings.model}')
             self._estimator, self._active = new, settings
         # the controller's torque without compensation, one period old (Fig. 3.5 signs by it)
-        control = self._last_torque - self._last_output
+        control = self._torque.value_before(ns) - self._last_output
         track, x_ref = (1.0 if self._tracking else 0.0), self._references.at(ns)
         torque = self._estimator.step(phi_dot, control=control,
                                       position_error=track * (phi - x_ref[0]),
@@ -114,6 +115,12 @@ class FrictionEstimatorNode(Node):
         self._last_output = torque
         self._pub.publish(ns, cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
                                                    phi_dot))
+
+
+    def destroy_node(self) -> None:
+        """Destroy the readers' node with this one."""
+        self._reader.destroy_node()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
