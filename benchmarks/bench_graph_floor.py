@@ -4,8 +4,10 @@
 
 Four bare rclpy processes stand in for plant_sim, observer, friction_estimator and controller:
 each has the loop node's subscriptions and publishers (topics, message types, QoS of
-furuta_ros_support.ros_plumbing) and spins as :func:`furuta_ros_support.ros_plumbing.spin`
-does, but its callbacks only pass a prebuilt CDR payload on, restamped. The plant's 1 kHz timer
+furuta_ros_support.ros_plumbing; the observer's and the estimator's inputs that the real ones take
+at each state, ros_newest_sample.NewestBefore, taken so) and spins as
+:func:`furuta_ros_support.ros_plumbing.spin` does, but its callbacks only pass a prebuilt CDR
+payload on, restamped. The plant's 1 kHz timer
 publishes the state and the applied torque and counts a period missed when the command for the
 previous state had not come by the tick, as plant_sim does; the controller answers a state
 once its friction estimate is in (``friction_sync: same_stamp``) or at once (``latest``).
@@ -44,6 +46,7 @@ def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = F
 
     from furuta_interfaces.msg import FrictionEstimate, FurutaState
     from furuta_ros_support import cdr
+    from furuta_ros_support.ros_newest_sample import NewestBefore, input_reader_node
     from furuta_ros_support.ros_plumbing import CONTRACT_QOS, PUBLISHER_QOS, SAMPLE_QOS
 
     node = rclpy.create_node(f'floor_{role}', parameter_overrides=[
@@ -68,9 +71,7 @@ def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = F
 
         def step() -> None:  # what plant_sim publishes per step, in its order
             last['sent'] += period_ns
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = divmod(last['sent'], 1_000_000_000)
-            clock_pub.publish(clock)
+            clock_pub.publish(cdr.encode_clock(last['sent']))
             state_pub.publish(cdr.encode_state(last['sent'], (0.0, 0.0, 0.0, 0.0)))
             applied_pub.publish(cdr.encode_torque(last['sent'] - period_ns, 0.0))
 
@@ -104,19 +105,29 @@ def bare_node(role: str, rate: float, sync: str, stats: dict, lockstep: bool = F
             applied_pub.publish(cdr.encode_torque(last['seq'] - 1, 0.0))
         sub(WrenchStamped, '/furuta/arm_torque', on_command, CONTRACT_QOS)
         node.create_timer(1.0 / rate, tick)
-    elif role == 'observer':
+    elif role == 'observer':  # its torque and estimate taken at each state, as the observer's
         est_pub = publisher(FurutaState, '/furuta/estimated_state')
-        sub(FurutaState, '/furuta/measured_state',
-            lambda p: est_pub.publish(cdr.encode_state(cdr.decode_state(p)[0], (0.0,) * 4)), SAMPLE_QOS)
-        sub(WrenchStamped, '/furuta/arm_torque', lambda p: cdr.decode_torque(p), CONTRACT_QOS)
-        sub(FrictionEstimate, '/furuta/friction_estimate', lambda p: cdr.decode_friction(p),
-            CONTRACT_QOS)
-    elif role == 'estimator':
+        node.floor_reader_node = input_reader_node(node)
+        inputs = [NewestBefore(node, node.floor_reader_node, 'torque', '/furuta/arm_torque', 1),
+                  NewestBefore(node, node.floor_reader_node, 'friction', '/furuta/friction_estimate', 2)]
+
+        def on_state(payload: bytes) -> None:
+            ns = cdr.decode_state(payload)[0]
+            for taken in inputs:
+                taken.value_before(ns)
+            est_pub.publish(cdr.encode_state(ns, (0.0,) * 4))
+        sub(FurutaState, '/furuta/measured_state', on_state, SAMPLE_QOS)
+    elif role == 'estimator':  # its torque taken at each state, as the estimator's
         fr_pub = publisher(FrictionEstimate, '/furuta/friction_estimate')
-        sub(FurutaState, '/furuta/measured_state', lambda p: fr_pub.publish(cdr.encode_friction(
-            cdr.decode_state(p)[0], 'none', 0.0, 0.0, 0.0)), SAMPLE_QOS)
+        node.floor_reader_node = input_reader_node(node)
+        torque = NewestBefore(node, node.floor_reader_node, 'torque', '/furuta/arm_torque', 1)
+
+        def on_estimator_state(payload: bytes) -> None:
+            ns = cdr.decode_state(payload)[0]
+            torque.value_before(ns)
+            fr_pub.publish(cdr.encode_friction(ns, 'none', 0.0, 0.0, 0.0))
+        sub(FurutaState, '/furuta/measured_state', on_estimator_state, SAMPLE_QOS)
         sub(FurutaState, '/furuta/reference', lambda p: cdr.decode_state(p), CONTRACT_QOS)
-        sub(WrenchStamped, '/furuta/arm_torque', lambda p: cdr.decode_torque(p), CONTRACT_QOS)
     else:
         cmd_pub = publisher(WrenchStamped, '/furuta/arm_torque')
         pending: dict[int, int] = {}
@@ -165,6 +176,8 @@ def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str
             f.write(f"{stats[counted] - s0[counted]} {stats['missed'] - s0['missed']} "
                     f'{time.monotonic() - t0}\n')
     for node in nodes:
+        if hasattr(node, 'floor_reader_node'):
+            node.floor_reader_node.destroy_node()
         node.destroy_node()
     rclpy.try_shutdown()
 

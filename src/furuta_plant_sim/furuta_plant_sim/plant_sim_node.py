@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from furuta_ros_support import cdr
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
     REALTIME_PRIORITY,
@@ -90,9 +91,7 @@ class PlantSimNode(Node):
 
     def _publish_state(self) -> None:
         if self.lockstep:
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = divmod(self.core.state_ns, 1_000_000_000)
-            self._clock_pub.publish(clock)
+            self._clock_pub.publish(cdr.encode_clock(self.core.state_ns))  # raw: no message object
         x = self.core.measured_state(self.settings.current['quantization'])
         self._state_pub.publish(self.core.state_ns, x)
 

@@ -211,6 +211,15 @@ def decode_friction(payload: bytes) -> tuple[int, str, float, float, float]:
     return ns, model, torque, z, velocity
 
 
+def encode_clock(ns: int) -> bytes:
+    """rosgraph_msgs/Clock at ``ns`` [ns]: its one field, a builtin_interfaces/Time (sec, nanosec).
+
+    The /clock of lockstep, published raw by plant_sim once a step: a message object would cost
+    its construction and its conversion to C each time.
+    """
+    return CDR_LE + _STAMP.pack(*divmod(int(ns), 1_000_000_000))
+
+
 def decode_cycle_marker(payload: bytes) -> dict:
     """Fields of one furuta_interfaces/msg/CycleMarker (few per run: a plain parse).
 

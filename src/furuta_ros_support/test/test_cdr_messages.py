@@ -11,6 +11,7 @@ import pytest
 rclpy_serialization = pytest.importorskip('rclpy.serialization')
 
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from furuta_interfaces.msg import FrictionEstimate, FurutaState  # noqa: E402
 from furuta_ros_support import cdr  # noqa: E402
@@ -57,6 +58,15 @@ def test_friction_estimate_bytes_equal_rclpy_and_decode_back(frame_id: str, mode
     ours = cdr.encode_friction(42_000_001, model, 0.0123, -0.004, 1.5, frame_id)
     assert deserialize(ours, FrictionEstimate) == msg and len(ours) == len(serialize(msg))
     assert cdr.decode_friction(serialize(msg)) == (42_000_001, model, 0.0123, -0.004, 1.5)
+
+
+@pytest.mark.parametrize('ns', STAMPS[:-1] + [2_147_483_647_999_999_999])
+def test_clock_bytes_are_rclpy_s(ns: int) -> None:
+    """/clock's payload is what rclpy serialises for the same time (no padding to differ)."""
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+    assert cdr.encode_clock(ns) == serialize(msg)
+    assert deserialize(cdr.encode_clock(ns), Clock) == msg
 
 
 @pytest.mark.parametrize('payload, words', [
