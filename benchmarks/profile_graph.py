@@ -6,8 +6,11 @@ Starts plant_sim (realtime), observer, friction_estimator and controller as benc
 (normal scheduling, ``friction_sync: same_stamp``), waits for the loop to close, then samples
 every node process with py-spy for SECONDS (default 15) at 250 Hz without stopping it
 (``--nonblocking``: with ``--native`` py-spy must stop the process for each sample, and the loop
-then closes a few dozen periods a second), Python frames only, idle threads left out, so a
-sample is CPU time. The executor is rclpy's EventsExecutor, C++, so its own work (take,
+then closes a few dozen periods a second), Python frames only, idle threads left out. A thread
+that is runnable but waiting for a CPU is not idle to py-spy: on two loaded cores a publish that
+wakes its reader is often preempted by it, and that wait counts as the publisher's. So this
+says which Python frames run; for CPU time per period, benchmarks/callback_cpu.py (thread CPU).
+The executor is rclpy's EventsExecutor, C++, so its own work (take,
 dispatch, the DDS below it) shows as time in ``spin_nodes`` itself. Each sample's stack is put in one
 category:
 
