@@ -97,7 +97,6 @@ class ObserverNode(Node):
         self._previous = (phi, theta)
         self._pub.publish(ns, self._observer.x_hat)
 
-
     def destroy_node(self) -> None:
         """Destroy the readers' node with this one."""
         self._reader.destroy_node()

@@ -2,15 +2,15 @@
 
 Subscribes /furuta/measured_state or /furuta/estimated_state (``velocity_source``),
 /furuta/reference and /furuta/arm_torque (the newest torque stamped before each state, taken
-when the state comes: ros_newest_sample.NewestBefore); publishes /furuta/friction_estimate with the stamp of
-the state it used. ``ros2 param set /friction_estimator model lugre_freidovich`` switches the model
-without a restart; the new model takes over the old one's internal state (a dynamic model's z, or
-a static estimate clipped to the new stiction levels), so the output moves to the new model's
-estimate without a transient of its own. Every friction parameter is a parameter; invalid values
-are refused with a reason naming the parameter, and the running estimator is not touched.
-/furuta/status (1 Hz): the forces in use (lugre_adaptive's adapted ones, checked), which
-``~/write_adapted`` (std_srvs/Trigger) writes to ``adapted_file`` (adaptation.AdaptedMemory
-says when a switch resumes them).
+when the state comes: ros_newest_sample.NewestBefore); publishes /furuta/friction_estimate with
+the stamp of the state it used. ``ros2 param set /friction_estimator model lugre_freidovich``
+switches the model without a restart; the new model takes over the old one's internal state (a
+dynamic model's z, or a static estimate clipped to the new stiction levels), so the output moves
+to the new model's estimate without a transient of its own. Every friction parameter is a
+parameter; invalid values are refused with a reason naming the parameter, and the running
+estimator is not touched. /furuta/status (1 Hz): the forces in use (lugre_adaptive's adapted
+ones, checked), which ``~/write_adapted`` (std_srvs/Trigger) writes to ``adapted_file``
+(adaptation.AdaptedMemory says when a switch resumes them).
 """
 
 from __future__ import annotations
@@ -115,7 +115,6 @@ class FrictionEstimatorNode(Node):
         self._last_output = torque
         self._pub.publish(ns, cdr.encode_friction(ns, settings.model, torque, self._estimator.z,
                                                    phi_dot))
-
 
     def destroy_node(self) -> None:
         """Destroy the readers' node with this one."""
