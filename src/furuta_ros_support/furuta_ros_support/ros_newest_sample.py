@@ -30,6 +30,14 @@ from .ros_plumbing import DECODERS, DISPLAY_QOS, decode_or_warn
 INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def reader_node_name(name: str) -> str:
+    """The hidden companion of node ``name`` that holds readers taken by polls, never spun.
+
+    A loop node's :class:`NewestBefore` readers and a recorder's subscriptions live on one.
+    """
+    return f'_{name}_reader'
+
+
 def reader_node(name: str, context: Context | None = None) -> Node:
     """A node for :class:`NewestSample` readers, never to be spun.
 
@@ -38,6 +46,18 @@ def reader_node(name: str, context: Context | None = None) -> Node:
     """
     return Node(name, context=context, use_global_arguments=False, enable_rosout=False,
                 start_parameter_services=False)
+
+
+def take_all(subscription: Any) -> list[bytes]:
+    """The raw payloads queued in ``subscription`` (on a node never spun), oldest first.
+
+    rcl's take, as rclpy's executors call it (``handle.take_message`` inside ``with handle``).
+    """
+    payloads = []
+    with subscription.handle:
+        while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+            payloads.append(taken[0])
+    return payloads
 
 
 class NewestSample:
@@ -58,12 +78,10 @@ class NewestSample:
 
         One that does not decode is dropped with the loop readers' warning (subscribe_raw's).
         """
-        newest = None
-        with self._sub.handle:
-            while (taken := self._sub.handle.take_message(self._sub.msg_type, True)) is not None:
-                newest = taken[0]
-        if newest is None:
+        payloads = take_all(self._sub)
+        if not payloads:
             return None
+        newest = payloads[-1]
         decoded = decode_or_warn(self._decode, newest, self._topic, self._logger)
         if decoded is not None:
             self.latest = decoded
@@ -75,7 +93,7 @@ def input_reader_node(node: Node) -> Node:
 
     ``node`` destroys it with itself.
     """
-    return reader_node(f'_{node.get_name()}_reader', node.context)
+    return reader_node(reader_node_name(node.get_name()), node.context)
 
 
 class NewestBefore:
@@ -101,16 +119,14 @@ class NewestBefore:
 
     def value_before(self, ns: int) -> float:
         """The newest value stamped before ``ns`` [ns] (the one before if none came since)."""
-        handle, msg_type = self._sub.handle, self._sub.msg_type
-        with handle:
-            while (taken := handle.take_message(msg_type, True)) is not None:
-                decoded = decode_or_warn(self._decode, taken[0], self._topic, self._logger)
-                if decoded is None:
-                    continue
-                if self._last_ns is not None and decoded[0] < self._last_ns:
-                    self._ahead.clear()  # its stamps started again
-                self._last_ns = decoded[0]
-                self._ahead.append((decoded[0], decoded[self._field]))
+        for payload in take_all(self._sub):
+            decoded = decode_or_warn(self._decode, payload, self._topic, self._logger)
+            if decoded is None:
+                continue
+            if self._last_ns is not None and decoded[0] < self._last_ns:
+                self._ahead.clear()  # its stamps started again
+            self._last_ns = decoded[0]
+            self._ahead.append((decoded[0], decoded[self._field]))
         while self._ahead and self._ahead[0][0] < ns:
             self.value = self._ahead.popleft()[1]
         return self.value
