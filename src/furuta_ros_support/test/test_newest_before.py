@@ -40,84 +40,75 @@ def eventually(condition: Callable[[], bool], timeout_s: float = 10.0) -> bool:
     return False
 
 
-def torque_input(context: rclpy.Context, topic: str = '/furuta/arm_torque',
-                 cli_args: list[str] | None = None):
-    """A loop node with a NewestBefore of the torque, its reader node, and a publisher on ``topic``."""
-    node = rclpy.create_node('observer', context=context, cli_args=cli_args, start_parameter_services=False)
-    reader = input_reader_node(node)
-    torque = NewestBefore(node, reader, 'torque', '/furuta/arm_torque', field=1)
-    publisher = rclpy.create_node('controller', context=context, start_parameter_services=False)
-    pub = publisher.create_publisher(WrenchStamped, topic, PUBLISHER_QOS)
-    assert eventually(lambda: pub.get_subscription_count() > 0)
-    return torque, pub, [publisher, reader, node]
+@pytest.fixture
+def loop_input(context):
+    """``loop_input(kind, topic, field, publish_on, cli_args)``: a loop node's NewestBefore and a publisher.
 
+    The node (``observer``, with ``cli_args``) reads ``topic`` as ``kind`` through its reader node;
+    the publisher writes on ``publish_on`` (``topic`` by default). Every node is destroyed after the
+    test.
+    """
+    nodes = []
 
-def test_each_sample_gets_the_newest_value_stamped_before_it(context) -> None:
-    """Stamps 1, 2, 3 ms come before the sample of 3 ms: it gets 2 ms's; 3 ms's waits for the next."""
-    torque, pub, nodes = torque_input(context)
-    try:
-        assert torque.value_before(5_000_000) == 0.0  # nothing came yet: the initial value
-        for k, value in ((1, 0.1), (2, 0.2), (3, 0.3)):
-            pub.publish(cdr.encode_torque(k * 1_000_000, value))
-        assert eventually(lambda: torque.value_before(3_000_000) == 0.2)
-        assert torque.value_before(3_000_000) == 0.2
-        assert torque.value_before(4_000_000) == 0.3  # kept for the next sample
-        assert torque.value_before(9_000_000) == 0.3  # none since: the one before
-    finally:
-        for node in nodes:
-            node.destroy_node()
-
-
-def test_stamps_that_start_again_drop_what_was_kept(context) -> None:
-    """A plant restarted in lockstep stamps from 0 again: the old timeline's values go."""
-    torque, pub, nodes = torque_input(context)
-    try:
-        pub.publish(cdr.encode_torque(100_000_000, 1.0))
-        pub.publish(cdr.encode_torque(200_000_000, 2.0))
-        assert eventually(lambda: torque.value_before(150_000_000) == 1.0)
-        pub.publish(cdr.encode_torque(5_000_000, -0.5))  # the restarted timeline
-        assert eventually(lambda: torque.value_before(6_000_000) == -0.5)
-        assert torque.value_before(300_000_000) == -0.5  # 200 ms's value was dropped
-    finally:
-        for node in nodes:
-            node.destroy_node()
-
-
-def test_a_payload_that_does_not_decode_is_skipped(context) -> None:
-    """Garbage on the topic is dropped with a warning; the next good value is taken."""
-    torque, pub, nodes = torque_input(context)
-    try:
-        pub.publish(b'\x00\x01\x00\x00garbage')
-        pub.publish(cdr.encode_torque(2_000_000, 0.7))
-        assert eventually(lambda: torque.value_before(3_000_000) == 0.7)
-    finally:
-        for node in nodes:
-            node.destroy_node()
-
-
-def test_the_node_s_remapping_names_the_input(context) -> None:
-    """A launch file's ``-r /furuta/arm_torque:=...`` on the node applies to its reader too."""
-    torque, pub, nodes = torque_input(context, '/rig2/arm_torque',
-                                      ['--ros-args', '-r', '/furuta/arm_torque:=/rig2/arm_torque'])
-    try:
-        pub.publish(cdr.encode_torque(1_000_000, 0.25))
-        assert eventually(lambda: torque.value_before(2_000_000) == 0.25)
-    finally:
-        for node in nodes:
-            node.destroy_node()
-
-
-def test_a_friction_estimate_gives_its_torque(context) -> None:
-    """Field 2 of a FrictionEstimate is its torque [Nm]."""
-    node = rclpy.create_node('observer', context=context, start_parameter_services=False)
-    reader = input_reader_node(node)
-    friction = NewestBefore(node, reader, 'friction', '/furuta/friction_estimate', field=2)
-    publisher = rclpy.create_node('friction_estimator', context=context, start_parameter_services=False)
-    pub = publisher.create_publisher(FrictionEstimate, '/furuta/friction_estimate', PUBLISHER_QOS)
-    try:
+    def make(kind: str, topic: str, field: int, publish_on: str | None = None,
+             cli_args: list[str] | None = None):
+        msg_type = {'torque': WrenchStamped, 'friction': FrictionEstimate}[kind]
+        node = rclpy.create_node('observer', context=context, cli_args=cli_args,
+                                 start_parameter_services=False)
+        reader = input_reader_node(node)
+        publisher = rclpy.create_node('publisher', context=context, start_parameter_services=False)
+        nodes.extend([publisher, reader, node])
+        value = NewestBefore(node, reader, kind, topic, field=field)
+        pub = publisher.create_publisher(msg_type, publish_on or topic, PUBLISHER_QOS)
         assert eventually(lambda: pub.get_subscription_count() > 0)
-        pub.publish(cdr.encode_friction(1_000_000, 'lugre', 0.031, -0.002, 1.5))
-        assert eventually(lambda: friction.value_before(2_000_000) == 0.031)
-    finally:
-        for n in (publisher, reader, node):
-            n.destroy_node()
+        return value, pub
+
+    yield make
+    for node in nodes:
+        node.destroy_node()
+
+
+def test_each_sample_gets_the_newest_value_stamped_before_it(loop_input) -> None:
+    """Stamps 1, 2, 3 ms come before the sample of 3 ms: it gets 2 ms's; 3 ms's waits for the next."""
+    torque, pub = loop_input('torque', '/furuta/arm_torque', 1)
+    assert torque.value_before(5_000_000) == 0.0  # nothing came yet: the initial value
+    for k, value in ((1, 0.1), (2, 0.2), (3, 0.3)):
+        pub.publish(cdr.encode_torque(k * 1_000_000, value))
+    assert eventually(lambda: torque.value_before(3_000_000) == 0.2)
+    assert torque.value_before(3_000_000) == 0.2
+    assert torque.value_before(4_000_000) == 0.3  # kept for the next sample
+    assert torque.value_before(9_000_000) == 0.3  # none since: the one before
+
+
+def test_stamps_that_start_again_drop_what_was_kept(loop_input) -> None:
+    """A plant restarted in lockstep stamps from 0 again: the old timeline's values go."""
+    torque, pub = loop_input('torque', '/furuta/arm_torque', 1)
+    pub.publish(cdr.encode_torque(100_000_000, 1.0))
+    pub.publish(cdr.encode_torque(200_000_000, 2.0))
+    assert eventually(lambda: torque.value_before(150_000_000) == 1.0)
+    pub.publish(cdr.encode_torque(5_000_000, -0.5))  # the restarted timeline
+    assert eventually(lambda: torque.value_before(6_000_000) == -0.5)
+    assert torque.value_before(300_000_000) == -0.5  # 200 ms's value was dropped
+
+
+def test_a_payload_that_does_not_decode_is_skipped(loop_input) -> None:
+    """Garbage on the topic is dropped with a warning; the next good value is taken."""
+    torque, pub = loop_input('torque', '/furuta/arm_torque', 1)
+    pub.publish(b'\x00\x01\x00\x00garbage')
+    pub.publish(cdr.encode_torque(2_000_000, 0.7))
+    assert eventually(lambda: torque.value_before(3_000_000) == 0.7)
+
+
+def test_the_node_s_remapping_names_the_input(loop_input) -> None:
+    """A launch file's ``-r /furuta/arm_torque:=...`` on the node applies to its reader too."""
+    torque, pub = loop_input('torque', '/furuta/arm_torque', 1, '/rig2/arm_torque',
+                             ['--ros-args', '-r', '/furuta/arm_torque:=/rig2/arm_torque'])
+    pub.publish(cdr.encode_torque(1_000_000, 0.25))
+    assert eventually(lambda: torque.value_before(2_000_000) == 0.25)
+
+
+def test_a_friction_estimate_gives_its_torque(loop_input) -> None:
+    """Field 2 of a FrictionEstimate is its torque [Nm]."""
+    friction, pub = loop_input('friction', '/furuta/friction_estimate', 2)
+    pub.publish(cdr.encode_friction(1_000_000, 'lugre', 0.031, -0.002, 1.5))
+    assert eventually(lambda: friction.value_before(2_000_000) == 0.031)
