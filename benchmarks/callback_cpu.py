@@ -54,16 +54,13 @@ def start_timed(env: dict[str, str], logdir: str, name: str, params: tuple[str, 
 
 def thread_cpu_ns(pid: int) -> dict[int, tuple[str, int]]:
     """(name, user + system CPU [ns]) of each thread of process ``pid``."""
-    tick_ns = 1e9 / os.sysconf('SC_CLK_TCK')
     threads = {}
     for tid in os.listdir(f'/proc/{pid}/task'):
         try:
-            with open(f'/proc/{pid}/task/{tid}/stat') as f:
-                head, fields = f.read().rsplit(')', 1)
+            name, seconds = bench_graph.read_stat(f'/proc/{pid}/task/{tid}/stat')
         except FileNotFoundError:  # a thread that ended
             continue
-        values = fields.split()
-        threads[int(tid)] = (head.split('(', 1)[1], round((int(values[11]) + int(values[12])) * tick_ns))
+        threads[int(tid)] = (name, round(seconds * 1e9))
     return threads
 
 
