@@ -33,7 +33,8 @@ INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 def reader_node_name(name: str) -> str:
     """The hidden companion of node ``name`` that holds readers taken by polls, never spun.
 
-    A loop node's :class:`NewestBefore` readers and a recorder's subscriptions live on one.
+    furuta_bench's recorder_process names the recorder's reader node alike, in a module that
+    must import without rclpy (tests/test_cores_are_pure_python.py), so it keeps its own.
     """
     return f'_{name}_reader'
 

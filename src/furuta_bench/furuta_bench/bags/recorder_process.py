@@ -10,8 +10,10 @@ import signal
 import subprocess
 import sys
 
-# the recorder's reader node is named as every never-spun companion is (the bench looks for it)
-from furuta_ros_support.ros_newest_sample import reader_node_name  # noqa: F401
+
+def reader_node_name(recorder_name: str) -> str:
+    """The node that holds a recorder's subscriptions (hidden: it is taken by polls, never spun)."""
+    return f'_{recorder_name}_reader'
 
 
 def start_recorder(output: str, topics: list[str] | tuple[str, ...], node_name: str) -> subprocess.Popen:
