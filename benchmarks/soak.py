@@ -23,7 +23,8 @@ Memory is sampled every 10 s until the bench's last END marker (the bench then r
 to score it, which is not growth). Prints every figure and exits 1 when a criterion fails.
 
 Run: ``. env.sh && python benchmarks/soak.py [MINUTES] [FRICTION_SYNC]`` (60, same_stamp); the bag
-is written under a temporary directory and removed at the end unless ``--keep``.
+is written under a temporary directory and removed at the end unless ``--keep``. ``--composed``
+runs the four loop nodes in one process (furuta_bench's composed_graph) instead of four.
 """
 
 from __future__ import annotations
@@ -167,6 +168,7 @@ class SoakResult:
 
     minutes: float
     rate_hz: float
+    composed: bool  # the four loop nodes in one process
     windows_planned: int
     windows_scored: int
     windows_with_gaps: int
@@ -190,13 +192,16 @@ class SoakResult:
 
 
 def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 'same_stamp',
-             rate_hz: float = 1000.0) -> SoakResult:
-    """Run the soak (module docstring) at ``rate_hz`` on DDS ``domain``, its bag under ``workdir``."""
+             rate_hz: float = 1000.0, composed: bool = False) -> SoakResult:
+    """Run the soak (module docstring) at ``rate_hz`` on DDS ``domain``, its bag under ``workdir``.
+
+    ``composed``: the four loop nodes in one process (furuta_bench's composed_graph).
+    """
     duration_s, repeats = plan(minutes)
     windows = len(CYCLES) * len(SCHEMES) * repeats
     bag = workdir / 'soak_bag'
-    procs, logdir = bench_graph.start_graph('realtime', rate_hz, domain, sync, 0)
-    names = list(bench_graph.NODES)
+    procs, logdir = bench_graph.start_graph('realtime', rate_hz, domain, sync, 0, composed)
+    names = ['composed_graph'] if composed else list(bench_graph.NODES)
     watch = SoakWatch(domain)
     samples: dict[str, list[tuple[float, int]]] = {}
     nice: dict[str, int] = {}
@@ -289,14 +294,17 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
     faults = {text: (t - start_ns) * 1e-9 for text, t in watch.faults.items()}
     over_limits += [f'controller fault {t:.0f} s after the start: {text}' for text, t in faults.items()]
     theta_max = max((abs(theta) for _, theta in watch.theta), default=float('nan'))
-    return SoakResult(minutes, rate_hz, windows, len(good), len(gaps), rss, nice, sched, missed_first,
-                      missed_last, span_s, recorded, theta_max, fell_after_s, faults, over_limits, incomplete)
+    return SoakResult(minutes, rate_hz, composed, windows, len(good), len(gaps), rss, nice, sched,
+                      missed_first, missed_last, span_s, recorded, theta_max, fell_after_s, faults,
+                      over_limits, incomplete)
 
 
 def report(r: SoakResult) -> str:
     """The figures, one per line."""
-    lines = [f'soak {r.minutes:g} min: {r.rate_hz:g} Hz real time, normal scheduling, bench cycling '
-             f'({r.windows_planned} windows), recorder on; {os.cpu_count()} cores']
+    graph = 'composed in one process' if r.composed else 'four processes'
+    lines = [f'soak {r.minutes:g} min: {r.rate_hz:g} Hz real time, loop nodes {graph}, normal '
+             f'scheduling, bench cycling ({r.windows_planned} windows), recorder on; '
+             f'{os.cpu_count()} cores']
     for label, (base, peak, growth) in sorted(r.rss.items()):
         lines.append(f'  RSS {label:<22} {base / 1024:7.1f} MiB at {BASELINE_S:.0f} s, largest after '
                      f'{peak / 1024:7.1f} MiB: {growth:+.2f} % (limit {RSS_LIMIT_PERCENT:g} %); '
@@ -320,12 +328,13 @@ def report(r: SoakResult) -> str:
 
 def main() -> int:
     """Run one soak and print its figures."""
-    args = [a for a in sys.argv[1:] if a != '--keep']
+    args = [a for a in sys.argv[1:] if a not in ('--keep', '--composed')]
     minutes = float(args[0]) if args else 60.0
     sync = args[1] if len(args) > 1 else 'same_stamp'
     workdir = pathlib.Path(tempfile.mkdtemp(prefix='soak_'))
     try:
-        result = run_soak(minutes, domain=30 + os.getpid() % 60, workdir=workdir, sync=sync)
+        result = run_soak(minutes, domain=30 + os.getpid() % 60, workdir=workdir, sync=sync,
+                          composed='--composed' in sys.argv)
         print(report(result), flush=True)
     finally:
         if '--keep' not in sys.argv:

@@ -1,6 +1,7 @@
 """A 2-minute run of the soak (``benchmarks/soak.py``): the bag is complete, every window scores.
 
-The loop at 500 Hz in real time with the bench cycling and its recorder on. Asserted: the bag
+The loop at 500 Hz in real time, as four processes and composed in one, with the bench cycling
+and its recorder on. Asserted: the bag
 holds every state and every applied torque plant_sim published over the recorded span (its own
 period count says how many), it reads without a problem, and every planned window is scored;
 memory was sampled for every process. Not asserted: missed periods and memory growth, which the
@@ -26,13 +27,17 @@ import soak  # noqa: E402
 #: behind on a loaded CI run and lost 844 of 100519 states, its writers' 1 s history overrun: a
 #: test of the bag's completeness runs where the machine keeps up (the benchmark runs 1 kHz)
 RATE_HZ = 500.0
-PROCESSES = {'plant_sim', 'observer', 'friction_estimator', 'controller', 'bench', 'bench_recorder'}
+LOOP_PROCESSES = {False: {'plant_sim', 'observer', 'friction_estimator', 'controller'},
+                  True: {'composed_graph'}}  # by ``composed``
 
 
+@pytest.mark.parametrize('composed', [False, True], ids=['four_processes', 'composed'])
 def test_a_two_minute_soak_leaves_a_complete_bag_whose_windows_all_score(
-        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+        ros_env: dict[str, str], tmp_path: pathlib.Path, composed: bool) -> None:
     """Completeness and scoring from a short soak; its figures printed, not judged."""
-    result = soak.run_soak(2.0, domain=int(ros_env['ROS_DOMAIN_ID']), workdir=tmp_path, rate_hz=RATE_HZ)
+    result = soak.run_soak(2.0, domain=int(ros_env['ROS_DOMAIN_ID']), workdir=tmp_path,
+                           rate_hz=RATE_HZ, composed=composed)
+    processes = LOOP_PROCESSES[composed] | {'bench', 'bench_recorder'}
     print(soak.report(result))
     assert not result.incomplete, soak.report(result)
     assert set(result.recorded) == {'/furuta/measured_state', '/furuta/applied_torque'}
@@ -40,8 +45,9 @@ def test_a_two_minute_soak_leaves_a_complete_bag_whose_windows_all_score(
         # 2 min at up to 500 Hz, less what the plant's late timer skipped
         assert in_bag == published > 30_000, (topic, in_bag, published)
     assert result.windows_scored == result.windows_planned == 6
-    assert set(result.rss) == PROCESSES
+    assert result.composed is composed
+    assert set(result.rss) == processes
     assert all(math.isfinite(growth) for _, _, growth in result.rss.values()), result.rss
     # the bench's default nice, inherited by the recorder it starts; the loop's nodes at 0
-    assert result.nice == {name: 5 if name.startswith('bench') else 0 for name in PROCESSES}, result.nice
-    assert set(result.sched) == PROCESSES and all(ran > 0 for ran, _ in result.sched.values()), result.sched
+    assert result.nice == {name: 5 if name.startswith('bench') else 0 for name in processes}, result.nice
+    assert set(result.sched) == processes and all(ran > 0 for ran, _ in result.sched.values()), result.sched
