@@ -334,6 +334,31 @@ def test_the_bring_up_sign_checks_hold_through_the_firmware_and_the_plant(
     np.testing.assert_allclose(x[0], sampled, atol=np.pi / 4096)  # to half a count
 
 
+def stop_or_explain(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    """SIGINT ``proc``; if it has not ended ``timeout_s`` later, fail with where its Python waits.
+
+    firmware_plant once did not end within 10 s of SIGINT in a loaded suite run and never since:
+    the stacks (py-spy) and what it printed are what that failure needs to be found.
+    """
+    import shutil
+    import signal
+
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=timeout_s)
+        return
+    except subprocess.TimeoutExpired:
+        pass
+    spy = shutil.which('py-spy')
+    stacks = (subprocess.run([spy, 'dump', '--pid', str(proc.pid)], capture_output=True, text=True,
+                             timeout=30).stdout if spy else 'py-spy not found')
+    proc.kill()
+    out = proc.communicate()[0] if proc.stdout else ''
+    pytest.fail(f'pid {proc.pid} still running {time.monotonic() - sent:.1f} s after SIGINT; '
+                f'its stacks:\n{stacks}\nits output: {out!r}')
+
+
 def test_frame_tool_board_brings_up_the_native_firmware(firmware: str, tmp_path: pathlib.Path) -> None:
     """docs/firmware.md's bring-up tool against firmware_sim in real time, pendulum hanging.
 
@@ -359,8 +384,7 @@ def test_frame_tool_board_brings_up_the_native_firmware(firmware: str, tmp_path:
         with serial.Serial(str(link), 1_000_000, timeout=0.005) as port:
             result = bring_up(port, 2.0, 0.3, say=lines.append)
     finally:
-        sim.send_signal(2)
-        sim.wait(timeout=10)
+        stop_or_explain(sim)
     assert lines[0].startswith('encoder board, firmware 1.0.0, 4096 / 4096 counts'), lines[0]
     assert result.theta_start_rad == np.pi and result.phi_start_rad == 0.0
     assert result.phi_end_rad > 0.05 and result.theta_min_rad < np.pi - 0.01, result
