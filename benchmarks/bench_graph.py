@@ -32,6 +32,7 @@ import time
 
 import bench_graph_floor
 import rclpy
+from bench_graph_floor import cpu_seconds
 from diagnostic_msgs.msg import DiagnosticArray
 
 from furuta_ros_support.ros_plumbing import stamp_ns
@@ -167,25 +168,6 @@ def run(mode: str, seconds: float, rate: float, domain: int, sync: str,
 
 
 NODES = ('plant_sim', 'observer', 'friction_estimator', 'controller')
-
-
-def read_stat(path: str) -> tuple[str, float]:
-    """(name, user + system CPU time [s]) of a /proc stat file: a process's or one of its threads'.
-
-    FileNotFoundError once the process or thread has ended.
-    """
-    with open(path) as f:
-        head, rest = f.read().rsplit(')', 1)
-    fields = rest.split()
-    return head.split('(', 1)[1], (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of a process and its threads (/proc/PID/stat)."""
-    try:
-        return read_stat(f'/proc/{pid}/stat')[1]
-    except FileNotFoundError:
-        return float('nan')
 
 
 def cpu_line(result: dict) -> str:

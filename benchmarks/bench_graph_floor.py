@@ -182,11 +182,23 @@ def role_main(roles: list[str], rate: float, sync: str, seconds: float, out: str
     rclpy.try_shutdown()
 
 
+def read_stat(path: str) -> tuple[str, float]:
+    """(name, user + system CPU time [s]) of a /proc stat file: a process's or one of its threads'.
+
+    FileNotFoundError once the process or thread has ended.
+    """
+    with open(path) as f:
+        head, rest = f.read().rsplit(')', 1)
+    fields = rest.split()
+    return head.split('(', 1)[1], (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of a process (/proc/PID/stat)."""
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    """User + system CPU time [s] of a process and its threads (/proc/PID/stat)."""
+    try:
+        return read_stat(f'/proc/{pid}/stat')[1]
+    except FileNotFoundError:
+        return float('nan')
 
 
 def run(seconds: float, rate: float, sync: str, domain: int, composed: bool = False,

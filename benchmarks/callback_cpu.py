@@ -35,6 +35,7 @@ import sys
 import tempfile
 
 import bench_graph
+import bench_graph_floor
 import rclpy
 
 TIMED_NODE = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'timed_node.py')
@@ -57,7 +58,7 @@ def thread_cpu_ns(pid: int) -> dict[int, tuple[str, int]]:
     threads = {}
     for tid in os.listdir(f'/proc/{pid}/task'):
         try:
-            name, seconds = bench_graph.read_stat(f'/proc/{pid}/task/{tid}/stat')
+            name, seconds = bench_graph_floor.read_stat(f'/proc/{pid}/task/{tid}/stat')
         except FileNotFoundError:  # a thread that ended
             continue
         threads[int(tid)] = (name, round(seconds * 1e9))
