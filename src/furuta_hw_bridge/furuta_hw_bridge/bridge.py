@@ -201,8 +201,7 @@ class BridgeCore:
         t1, _, arm1, pend1 = samples[-1]
         t0, _, arm0, pend0 = next((x for x in reversed(samples) if t1 - x[0] >= self.velocity_window_us),
                                   samples[0])
-        arm_rad = 2 * math.pi / self.board.arm_counts_per_rev
-        pend_rad = 2 * math.pi / self.board.pendulum_counts_per_rev
+        arm_rad, pend_rad = self.board.rad_per_count
         dt = (t1 - t0) * 1e-6
         self.phi_dot = (arm1 - arm0) * arm_rad / dt if dt > 0 else 0.0
         theta_dot = (pend1 - pend0) * pend_rad / dt if dt > 0 else 0.0

@@ -55,8 +55,7 @@ def bring_up(port: Port, volts: float, seconds: float, *, info_wait_s: float = 3
         raise RuntimeError(f'no info frame within {info_wait_s:g} s: not an encoder board (or not '
                            'running the reference firmware)')
     say(board_description(board))
-    arm_rad = 2 * math.pi / board.arm_counts_per_rev
-    pend_rad = 2 * math.pi / board.pendulum_counts_per_rev
+    arm_rad, pend_rad = board.rad_per_count
     parser = FrameParser()
     samples: list[tuple[float, EncoderSensorFrame]] = []
     last_sent = [math.nan]  # when the last command went out

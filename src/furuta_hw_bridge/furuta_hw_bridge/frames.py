@@ -188,6 +188,11 @@ class InfoFrame:
     rate_hz: int
     protocol: int = PROTOCOL_VERSION
 
+    @property
+    def rad_per_count(self) -> tuple[float, float]:
+        """One encoder count of the arm and of the pendulum [rad]: 2π / counts per revolution."""
+        return 2 * math.pi / self.arm_counts_per_rev, 2 * math.pi / self.pendulum_counts_per_rev
+
     def encode(self) -> bytes:
         """Bytes of the frame, CRC included."""
         return _framed(_INFO_BODY.pack(TYPE_INFO, self.protocol, self.arm_counts_per_rev,
