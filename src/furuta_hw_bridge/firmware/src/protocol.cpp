@@ -41,12 +41,12 @@ uint16_t crc16_ccitt(const uint8_t* data, size_t length) {
 
 size_t frame_length(uint8_t type) {
   switch (type) {
-    case kTypeSensor: return 24;
-    case kTypeCommand: return 12;
+    case kTypeSensor: return kSensorLength;
+    case kTypeCommand: return kCommandLength;
     case kTypeEncoderSensor: return kEncoderSensorLength;
-    case kTypeInfoRequest: return 6;
+    case kTypeInfoRequest: return kInfoRequestLength;
     case kTypeInfo: return kInfoLength;
-    case kTypeVoltageCommand: return 12;
+    case kTypeVoltageCommand: return kCommandLength;
     default: return 0;
   }
 }
@@ -78,11 +78,11 @@ size_t encode_info(const BoardInfo& info, uint8_t* out) {
 
 bool decode_host_frame(const uint8_t* frame, size_t length, HostFrame* out) {
   const uint8_t type = frame[2];
-  if (type == kTypeInfoRequest && length == 6) {
+  if (type == kTypeInfoRequest && length == kInfoRequestLength) {
     *out = HostFrame{type, 0, 0, 0};
     return true;
   }
-  if ((type == kTypeCommand || type == kTypeVoltageCommand) && length == 12) {
+  if ((type == kTypeCommand || type == kTypeVoltageCommand) && length == kCommandLength) {
     *out = HostFrame{type, frame[3], get_u16(frame + 4), static_cast<int16_t>(get_u16(frame + 6))};
     return true;
   }

@@ -23,6 +23,9 @@ constexpr uint8_t kFlagWatchdog = 0x01;  // sensor frames: output zeroed by the 
 constexpr uint8_t kFlagEstop = 0x02;     // sensor frames: emergency stop pressed
 constexpr uint8_t kFlagEnable = 0x01;    // command frames: drive the motor
 
+constexpr size_t kSensorLength = 24;         // thesis-style board's sensor frame
+constexpr size_t kCommandLength = 12;        // a command of either kind
+constexpr size_t kInfoRequestLength = 6;
 constexpr size_t kEncoderSensorLength = 20;
 constexpr size_t kInfoLength = 24;
 constexpr size_t kMaxFrameLength = 24;
