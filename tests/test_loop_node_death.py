@@ -2,7 +2,7 @@
 
 Two loops, each with a recorder of every topic beside it:
 
-- plant_sim at 1 kHz, observer, friction_estimator (LuGre), controller;
+- plant_sim at 1 kHz (and at 250 Hz, the suite's), observer, friction_estimator (LuGre), controller;
 - device_emulator at 500 Hz behind a pty, hw_bridge, observer, friction_estimator, controller.
 
 The controller waits for the estimate of each state (``friction_sync: same_stamp``), and the
@@ -31,6 +31,10 @@ The controller's ``stale_periods`` is 10 only from just before each kill until i
 periods it also latched on the ordinary stalls of this 2-core machine (an estimate 10-20 ms
 late: 2 of 4 start-ups at 500 Hz, and in 2 of 5 runs at 100 periods while a node restarted beside
 the loop), so it holds the pendulum at 500 in between.
+
+In lockstep (the last test) a dead node stops simulated time with the loop, so the watchdogs,
+which count simulated periods, have nothing to judge: there the loop is shown to stand still
+while each node is dead and to run on from where it stopped once the node is back.
 """
 
 from __future__ import annotations
@@ -49,11 +53,12 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-#: on demand (``python -m pytest -m realtime tests/test_loop_node_death.py``), not in ``make
-#: test``: both tests passed whole in 3 of the last 6 runs here, and the failures were the
-#: machine's (an estimate 7.5 ms later than the latch bound allows; a catch after a reset lost
-#: at 1 kHz under normal scheduling, the controller answering every second state)
-pytestmark = pytest.mark.realtime
+#: at the issue's rates (plant_sim 1 kHz, the device 500 Hz) on demand (``python -m pytest -m
+#: realtime tests/test_loop_node_death.py``), not in ``make test``: both passed whole in 3 of 6
+#: runs here, and the failures were the machine's (an estimate 7.5 ms later than the latch bound
+#: allows; a catch after a reset lost at 1 kHz under normal scheduling, the controller answering
+#: every second state). plant_sim's loop at 250 Hz, where this machine keeps up, is in the suite.
+ON_DEMAND = pytest.mark.realtime
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from graph import Graph, read_lines_in_background, wait_for_nodes  # noqa: E402
@@ -66,8 +71,9 @@ from furuta_bench.bags.bagread import friction_estimates, furuta_states, read_ba
 WATCHDOG, STALE_KILL, STALE_HOLD = 10, 10, 500  # [periods]
 #: the latch comes with the first measured state more than STALE_KILL periods after the input's
 #: last message: within a period of that, plus how late that state is itself (up to 6.5 ms in a
-#: loaded CI run at 1 kHz, 2.6 ms on the device path)
-ARRIVAL_JITTER_MS = 10.0
+#: loaded CI run at 1 kHz, 2.6 ms on the device path; at 250 Hz in the suite's setting up to
+#: 10.9 ms in 5 runs, so 20 there: a watchdog counting 16 periods instead of 10 still fails it)
+ARRIVAL_JITTER_MS, SUITE_ARRIVAL_JITTER_MS = 10.0, 20.0
 #: the plants' initial (and reset) θ [rad]: from 0.1 the LQ, saturated at u_max and fed the
 #: observer's velocities, caught the pendulum at one reset and lost it at the next; and held:
 #: |θ| stays below HELD_RAD afterwards (a pendulum that falls passes π/2)
@@ -278,10 +284,11 @@ class Loop:
         self.back_up()  # the clear: a start-up stall may have tripped the new controller
 
 
-def assert_latched_in_time(ages_ms: dict[str, float], period_s: float) -> None:
+def assert_latched_in_time(ages_ms: dict[str, float], period_s: float,
+                           jitter_ms: float = ARRIVAL_JITTER_MS) -> None:
     """Each input's age at its latch: over STALE_KILL periods, within a period and the jitter after."""
     for name, age in ages_ms.items():
-        assert STALE_KILL * period_s * 1e3 < age <= (STALE_KILL + 1) * period_s * 1e3 + ARRIVAL_JITTER_MS, \
+        assert STALE_KILL * period_s * 1e3 < age <= (STALE_KILL + 1) * period_s * 1e3 + jitter_ms, \
             (name, ages_ms)
 
 
@@ -302,18 +309,21 @@ def check_the_bag(tmp_path: pathlib.Path, period_s: float) -> None:
         assert inside > 0.25 * (t[gap + 1] - t[gap]) * 1e-9 / period_s, (topic, inside)
 
 
-def test_plant_sim_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str],
-                                                         tmp_path: pathlib.Path) -> None:
-    """plant_sim at 1 kHz: estimator, observer, controller killed, caught, named and recovered."""
-    period = 0.001
+@pytest.mark.parametrize(('rate_hz', 'jitter_ms'), [
+    pytest.param(1000.0, ARRIVAL_JITTER_MS, marks=ON_DEMAND), (250.0, SUITE_ARRIVAL_JITTER_MS)],
+    ids=['1kHz', '250Hz'])
+def test_plant_sim_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str], tmp_path: pathlib.Path,
+                                                         rate_hz: float, jitter_ms: float) -> None:
+    """plant_sim at ``rate_hz``: estimator, observer, controller killed, caught, named and recovered."""
+    period = 1.0 / rate_hz
     watcher = Watcher(int(ros_env['ROS_DOMAIN_ID']), 'plant_sim')
     try:
         with Graph(ros_env, tmp_path) as graph:
             loop = Loop(graph, watcher, period,
                         reset=lambda: watcher.trigger('/plant_sim/reset'), until_released=lambda: None,
                         realtime=False)
-            graph.start('furuta_plant_sim', 'plant_sim', 'rate_hz:=1000.0', f'watchdog_periods:={WATCHDOG}',
-                        f'initial_state:=[0.0,0.0,{THETA0},0.0]')
+            graph.start('furuta_plant_sim', 'plant_sim', f'rate_hz:={rate_hz}',
+                        f'watchdog_periods:={WATCHDOG}', f'initial_state:=[0.0,0.0,{THETA0},0.0]')
             loop.start(tmp_path)
             assert wait_for_nodes(ros_env, {'plant_sim', *TOPIC_OF, 'controller', 'recorder'}, 90), \
                 graph.logs()
@@ -330,17 +340,25 @@ def test_plant_sim_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str
     t_cmd, u_cmd = wrench_torques(bag.topics['/furuta/arm_torque'])
     t_applied, applied = wrench_torques(bag.topics['/furuta/applied_torque'])
     final = int(np.argmax(np.diff(t_cmd)))  # the controller's last command before it died
-    after = applied[t_applied > t_cmd[final]][:10 * WATCHDOG]
-    zero = int(np.argmax(after == 0.0))
-    # the periods the plant applied that last command before zeroing it (before it arrived,
-    # as late as 5 periods after the state it answers, the plant applied the one before)
-    held = zero - next((k + 1 for k in range(zero - 1, -1, -1) if after[k] != u_cmd[final]), 0)
-    print(f'latched after (ms): {ages}; the plant held the '
-          f'dead controller\'s last command {held} periods, then zero')
-    assert after[zero] == 0.0 and 0 < held <= WATCHDOG, (held, u_cmd[final], after)
-    assert_latched_in_time(ages, period)
+    zero_ns = t_applied[(t_applied > t_cmd[final]) & (applied == 0.0)][0]
+    last = applied[t_applied < zero_ns][-1]  # the torque the plant held until it zeroed it
+    # the dead controller's last command, or the one before it when the last died with the
+    # process (a SIGKILL inside its publish: the recorder's reader had it, the plant's not)
+    held_k = next((k for k in (final, final - 1) if u_cmd[k] == last), None)
+    assert held_k is not None, (last, u_cmd[final - 1:final + 1])
+    # the periods the plant applied that command before zeroing it (before it arrived, as late
+    # as 5 periods after the state it answers, the plant applied the one before)
+    applied_after = applied[(t_applied > t_cmd[held_k]) & (t_applied < zero_ns)]
+    held = len(applied_after) - next((k + 1 for k in range(len(applied_after) - 1, -1, -1)
+                                      if applied_after[k] != last), 0)
+    print(f'latched after (ms): {ages}; the plant held the dead controller\'s '
+          f'{"last" if held_k == final else "last but one (its last was lost)"} command {held} '
+          'periods, then zero')
+    assert 0 < held <= WATCHDOG, (held, u_cmd[final - 1:final + 1], applied_after)
+    assert_latched_in_time(ages, period, jitter_ms)
 
 
+@ON_DEMAND
 def test_device_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str],
                                                       tmp_path: pathlib.Path) -> None:
     """device_emulator + hw_bridge at 500 Hz: the same kills, the device's own watchdog zeroing."""
@@ -384,3 +402,74 @@ def test_device_loop_survives_each_node_killed_in_turn(ros_env: dict[str, str],
     # the first trip after the kill: the device's first period more than 10 periods after it
     assert zeroed and WATCHDOG * period * 1e3 - 0.5 < zeroed[0] <= (WATCHDOG + 1) * period * 1e3 + 0.5, lines
     assert_latched_in_time(ages, period)
+
+
+def test_lockstep_loop_stops_while_a_node_is_dead_and_runs_on_from_where_it_stopped(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """Lockstep: a dead node stops simulated time with the loop; started again, the loop runs on.
+
+    plant_sim advances a period only on the command answering its state, and the controller's
+    time is /clock, so while any node of the chain is dead no simulated time passes: no
+    watchdog (each counts simulated periods) has anything to judge, and the pendulum stays where
+    it was. In turn the estimator, the observer and the controller are killed (SIGKILL), left
+    dead for 3.5 s and started again: plant_sim's period count stands still meanwhile (but for
+    one period, below) and moves on after, the controller latches nothing, the pendulum is
+    held, and the recorder's bag holds every period's state once, one period apart, and an
+    estimate of each but the first few after the estimator's restart (below).
+    """
+    period_ns = 1_000_000
+    watcher = Watcher(int(ros_env['ROS_DOMAIN_ID']), 'plant_sim')
+    nodes = loop_nodes(period_ns * 1e-9, realtime=False)
+    nodes['controller'] += ('use_sim_time:=true',)
+    started = time.monotonic()
+
+    def periods() -> int:
+        return int(float(watcher.latest('plant_sim').get('periods', 0)))
+
+    try:
+        with Graph(ros_env, tmp_path) as graph:
+            graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep',
+                        f'initial_state:=[0.0,0.0,{THETA0},0.0]')
+            procs = {name: graph.start(*args) for name, args in nodes.items()}
+            recorder = graph.start_tool('furuta_bench', 'recorder', '-o', str(tmp_path / 'bag'))
+            assert wait_for_nodes(ros_env, {'plant_sim', *nodes, 'recorder'}, 90), graph.logs()
+            assert watcher.until(lambda: periods() > 2000, 90), graph.logs()
+            stood: dict[str, tuple[int, int]] = {}
+            for name in ('friction_estimator', 'observer', 'controller'):
+                os.kill(procs[name].pid, signal.SIGKILL)
+                procs[name].wait()
+                watcher.spin(1.5)  # plant_sim's status, at 1 Hz of wall time, from after the kill
+                dead_from = periods()
+                watcher.spin(2.0)
+                stood[name] = (dead_from, periods())
+                procs[name] = graph.start(*nodes[name], log_name=f'{name}_restarted')
+                assert watcher.until(lambda target=dead_from + 1000: periods() > target, 90), \
+                    (name, graph.logs())
+            assert watcher.held(1.0) < HELD_RAD, graph.logs()
+            assert recorder.poll() is None, graph.logs()
+    finally:
+        watcher.close()
+    faults = [s[3] for s in watcher.statuses if s[1] == 'controller' and s[0] > started
+              and s[2] == DiagnosticStatus.ERROR]
+    print(f'plant_sim periods while each node was dead (1.5 s and 3.5 s after the kill): {stood}')
+    # stopped: a running loop would have gone a thousand periods or more in those 2 s. One more
+    # period is the dead node's last message, sent but delivered late: its process died between
+    # writing it into the reader's shared-memory port and waking that reader, which then reads it
+    # at its next wake-up (seen once in 8 runs, the controller's last command 1.5-3.5 s after)
+    assert all(0 < a <= b <= a + 1 for a, b in stood.values()), stood
+    assert faults == [], faults
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.problems == [], bag.problems
+    t_state = np.unique(furuta_states(bag.topics['/furuta/measured_state'])[0])
+    t_state = t_state[t_state > 0]  # from the first state the loop answered
+    # simulated time as round(t * 1e9) of a sum of periods: a ns either way
+    np.testing.assert_allclose(np.diff(t_state), period_ns, atol=2)
+    assert t_state[-1] * 1e-9 > 4.0  # through all three deaths
+    t_estimate = np.unique(friction_estimates(bag.topics['/furuta/friction_estimate'])[0])
+    unanswered = t_state[:-2][~np.isin(t_state[:-2], t_estimate)]  # the last may be so at the stop
+    print(f'states without an estimate in the bag: {len(unanswered)} of {len(t_state)}')
+    # every loop topic is volatile, and the recorder may match the restarted estimator's writer
+    # later than the controller does: the estimates it published meanwhile are not in the bag. So
+    # the only states without one are the first after its restart, from the one it died at.
+    died_at_ns = stood['friction_estimator'][0] * period_ns
+    np.testing.assert_allclose(unanswered, died_at_ns + period_ns * np.arange(len(unanswered)), atol=2)
