@@ -303,7 +303,9 @@ def check_the_bag(tmp_path: pathlib.Path, period_s: float) -> None:
         t = np.sort(stamps(bag.topics[topic])[0])
         t = t[t > 0]  # answers to that first state
         gap = int(np.argmax(np.diff(t)))
-        assert t[gap + 1] - t[gap] > 2e9, (topic, np.diff(t).max())  # dead from kill to restart
+        # dead from its kill to its restart: at least the 1 s spin after the latch (kill_an_input)
+        # and its start-up (1.94 s in all once in the suite at 250 Hz)
+        assert t[gap + 1] - t[gap] > 1e9, (topic, np.diff(t).max())
         inside = np.count_nonzero((t_state > t[gap]) & (t_state < t[gap + 1]))
         # recorded through it (the plant's timer under normal scheduling ran at 48 % of the rate)
         assert inside > 0.25 * (t[gap + 1] - t[gap]) * 1e-9 / period_s, (topic, inside)
