@@ -50,6 +50,8 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.ripple_amplitude': 3e-3, 'effects.ripple_harmonic': 12.0,
      'estimator.params': FrictionParams(ripple_nm=3e-3, ripple_harmonic=12.0, bump_amplitude=0.5,
                                         bump_centre=0.05, bump_width=0.2, drag_nm_s2=1e-3)},
+    {'estimator.model': 'lugre', 'controller.feedback': 'observer',
+     'observer.initial_error': (0.0, 0.0, 1.5, 0.0)},  # restarted at the first period
 ])
 def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
     """The numba loop and the loop over the node cores give the same tape (to rounding)."""
@@ -60,6 +62,29 @@ def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
         np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-12,
                                    err_msg=field)
     np.testing.assert_array_equal(a.substeps, b.substeps)
+    assert a.observer_restarts == b.observer_restarts
+
+
+@pytest.mark.parametrize('backend', ['compiled', 'python'])
+@pytest.mark.parametrize(('initial_error', 'restarts'), [((0.0, 0.0, -0.1, 0.0), 0),
+                                                         ((0.0, 0.0, 1.5, 0.0), 1),
+                                                         ((-1.2, 3.0, 0.0, 0.0), 1)])
+def test_observer_restarts_where_the_measured_angles_jumped_away(
+        backend: str, initial_error: tuple, restarts: int) -> None:
+    """An estimate more than 1 rad off the measured angles restarts there, velocities zero.
+
+    As the observer node does (HighGainObserver.restart_on_jump), so both runners start a loop
+    from a far-off estimate (a plant reset, a glitch) alike; 0.1 rad off is tracked, not restarted.
+    """
+    s = Scenario(duration=0.2).with_changes(**{'observer.initial_error': initial_error,
+                                               'controller.feedback': 'observer'})
+    tape = simulate(scenario=s, backend=backend)
+    assert tape.observer_restarts == restarts
+    x0 = np.asarray(s.initial_state)
+    expected = (np.array([x0[0], 0.0, x0[2], 0.0]) if restarts  # noise-free, unquantised sensors
+                else x0 + np.asarray(initial_error))
+    np.testing.assert_allclose(tape.estimated_state[0], expected, rtol=0, atol=1e-15)
+    assert abs(tape.true_state[-1, 2]) < 0.2  # and the loop fed back from it holds
 
 
 def test_pure_python_kernels_equal_compiled_kernels() -> None:

@@ -5,7 +5,8 @@ Per control period T, in this order (the node graph's order too):
 1. sensor model: true state -> measured state (noise, quantisation, velocity source: exact,
    analog filter, or the device's first difference of the angles and low-pass; the structural
    mode on θ);
-2. observer: the high-gain estimate at t_k;
+2. observer: the high-gain estimate at t_k, restarted at the measured angles (velocities zero)
+   when they are more than ``JUMP_RAD`` off it or it is not finite, as the observer node does;
 3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
 4. friction estimator: F_F at t_k, state advanced;
 5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), drive correction (gain, lag),
@@ -35,7 +36,7 @@ from furuta_controller.filters import DriveCompensation, FirstOrderLowPass, driv
 from furuta_controller.kernels import high_gain_observer_advance
 from furuta_controller.lq import design_lq
 from furuta_controller.metrics import error_matrix
-from furuta_controller.observer import HighGainObserver, high_gain_matrix
+from furuta_controller.observer import JUMP_RAD, HighGainObserver, high_gain_matrix
 from furuta_controller.swingup import SwingUpController, SwingUpParams
 from furuta_friction import kernels as fk
 from furuta_friction._jit import njit
@@ -71,6 +72,8 @@ class Tape:
     estimator_forces : (n, 4)
         The estimator's (F_c+, F_c-, F_s+, F_s-) after the period's step [Nm]: its parameters',
         adapted by lugre_adaptive.
+    observer_restarts : int
+        Periods at which the observer restarted at the measured angles (step 2).
     scenario : Scenario
         What was run.
     """
@@ -89,6 +92,7 @@ class Tape:
     plant_friction: np.ndarray
     substeps: np.ndarray
     estimator_forces: np.ndarray
+    observer_restarts: int
     scenario: Scenario
 
     def error_matrix(self) -> np.ndarray:
@@ -162,8 +166,10 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
                   difference: bool, drive: np.ndarray, swing: bool, sp: np.ndarray,
-                  out: np.ndarray, out_state: np.ndarray) -> None:
+                  jump_rad: float, out: np.ndarray, out_state: np.ndarray) -> int:
     """The loop of the module docstring, compiled. ``out`` (n, 12), ``out_state`` (n, 4, 4).
+
+    Returns the observer's restarts (HighGainObserver.restart_on_jump's rule, ``jump_rad``).
 
     ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead);
     ``swing`` runs the swing-up of ``sp`` (furuta_controller.swingup.SwingUpParams.vector).
@@ -179,6 +185,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
     lagged = 0.0
     x_meas = np.zeros(4)
     x_ctrl = np.zeros(4)
+    restarts = 0
     prev_phi = pk.quantize(y[pk.PHI] + noise[0, 0], quantization)
     prev_theta = pk.quantize(y[pk.THETA] + y[pk.Q] + noise[0, 2], quantization)
     for k in range(n):
@@ -205,7 +212,12 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         else:
             x_meas[1] = y[pk.PHI_DOT] + noise[k, 1]
             x_meas[3] = y[pk.THETA_DOT] + y[pk.Q_DOT] + noise[k, 3]
-        # 2.-3. observer estimate and controller state, LQ
+        # 2.-3. observer estimate (restarted where the angles jumped away: a NaN fails <=) and
+        # controller state, LQ
+        if not (math.isfinite(x_hat[1]) and math.isfinite(x_hat[3])
+                and abs(x_meas[0] - x_hat[0]) <= jump_rad and abs(x_meas[2] - x_hat[2]) <= jump_rad):
+            x_hat[0], x_hat[1], x_hat[2], x_hat[3] = x_meas[0], 0.0, x_meas[2], 0.0
+            restarts += 1
         for i in range(4):
             x_ctrl[i] = x_hat[i] if observed[i] else x_meas[i]
         u_ctrl = ck.swing_up_step(x_ctrl, xref[k, 0], dv, sp, swing_state) if swing else math.nan
@@ -254,16 +266,17 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         # 8. plant (returns the sub-steps and the friction at t_k)
         out[k, 7], out[k, 6] = pk.plant_advance(y, t, T, min_substeps, applied, dv, fv_plant, ev,
                                                 work)
+    return restarts
 
 
-def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray) -> Tape:
+def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray, observer_restarts: int) -> Tape:
     n = scenario.n_samples
     return Tape(t=np.arange(n) * scenario.sample_time, true_state=states[:, 0],
                 measured_state=states[:, 1], estimated_state=states[:, 2], reference=states[:, 3],
                 control_torque=out[:, 0], friction_estimate=out[:, 1], friction_z=out[:, 2],
                 velocity_used=out[:, 3], arm_torque=out[:, 4], applied_torque=out[:, 5],
                 plant_friction=out[:, 6], substeps=out[:, 7].astype(int),
-                estimator_forces=out[:, 8:12], scenario=scenario)
+                estimator_forces=out[:, 8:12], observer_restarts=observer_restarts, scenario=scenario)
 
 
 def _drive_vector(s: Scenario) -> np.ndarray:
@@ -279,7 +292,7 @@ def _simulate_compiled(s: Scenario) -> Tape:
     pole = FirstOrderLowPass.pole
     out = np.zeros((n, 12))
     states = np.zeros((n, 4, 4))
-    _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
+    restarts = _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
                   s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
                   s.sensor.velocity == 'analog_filter', pole(s.sensor.analog_filter_hz, T), H,
                   x_hat, lq.K, np.array(s.controller.observed_mask, dtype=np.bool_),
@@ -289,8 +302,9 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
                   reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
                   _drive_vector(s), s.controller.swing_up,
-                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), out, states)
-    return _tape(s, out, states)
+                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), JUMP_RAD, out,
+                  states)
+    return _tape(s, out, states, restarts)
 
 
 def _simulate_python(s: Scenario) -> Tape:
@@ -337,6 +351,7 @@ def _simulate_python(s: Scenario) -> Tape:
             x_meas = np.array([
                 angles[0], (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
                 angles[1], (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
+        observer.restart_on_jump(*angles)
         x_hat = observer.estimate
         x_ctrl = np.where(observed, x_hat, x_meas)
         u_ctrl = controller.torque(x_ctrl, xref[k])
@@ -357,7 +372,7 @@ def _simulate_python(s: Scenario) -> Tape:
         out[k, :7] = (u_ctrl, friction, estimator.z, v_est, command, applied, plant.arm_friction())
         out[k, 7] = plant.advance(applied, T)
         out[k, 8:12] = estimator.forces
-    return _tape(s, out, states)
+    return _tape(s, out, states, observer.restarts)
 
 
 def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
