@@ -16,7 +16,8 @@ composed_graph), in real time and lockstep.
 Real time is run with the nodes' ``realtime_priority`` 0 (normal scheduling) and 50 (SCHED_FIFO,
 the observer at 40: see :func:`run`; refused without privilege, and the nodes' logs say so);
 lockstep with normal scheduling only (the nodes ignore a priority there). Each line ends with the
-CPU load of every process.
+CPU load of every process; under each real-time line with normal scheduling, each node's CPU per
+period beside its bare stand-in's (the floor of the same friction_sync, run first).
 
 Run: ``. env.sh && python benchmarks/bench_graph.py [SECONDS] [RATE]``.
 """
@@ -175,15 +176,32 @@ def cpu_line(result: dict) -> str:
     return ', '.join(f'{name} {100 * load:.0f} %' for name, load in result['cpu'].items())
 
 
+def above_floor_line(result: dict, floor: dict) -> str:
+    """Each loop node's CPU per period [µs], its bare stand-in's and the difference.
+
+    Each at its own achieved rate: per period rather than in % of a core, since a process whose
+    timer ticks slower does less work.
+    """
+    parts = []
+    for name, role in zip(NODES, bench_graph_floor.ROLES, strict=True):
+        node_us = 1e6 * result['cpu'][name] / result['window_rate_hz']
+        bare_us = 1e6 * floor['cpu'][role] / floor['rate_hz']
+        parts.append(f'{name} {node_us:.0f} µs ({bare_us:.0f}, {node_us - bare_us:+.0f})')
+    return ', '.join(parts)
+
+
 def main() -> int:
     """Print the measurements: normal scheduling and SCHED_FIFO side by side, in one run."""
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 1000.0
     domain = 61
+    floors = {}  # the four bare processes at the loop's rate, by friction_sync
     for composed in (False, True):  # the floor: the same processes and topics doing no work
         for sync in ('same_stamp', 'latest'):
             f = bench_graph_floor.run(min(seconds, 20.0), rate, sync, domain, composed)
             domain += 1
+            if not composed:
+                floors[sync] = f
             cpu = ', '.join(f'{n} {100 * c:.0f} %' for n, c in f['cpu'].items())
             print(f'floor (bare nodes, {"1 process" if composed else "4 processes"}), friction_sync '
                   f'{sync}: {f["rate_hz"]:.0f} Hz, missed {f["missed_percent"]:.2f} %; CPU {cpu}',
@@ -200,6 +218,9 @@ def main() -> int:
                   f'{rt.get("tick_interval_p1_ms", float("nan")):.2f}/'
                   f'{rt.get("tick_interval_p99_ms", float("nan")):.2f} ms, '
                   f'θ at end {rt["theta_end"]:.3f} rad; CPU {cpu_line(rt)}', flush=True)
+            if priority == 0:  # the floor's scheduling
+                print('  CPU a period: node (its bare stand-in, difference) '
+                      f'{above_floor_line(rt, floors[sync])}', flush=True)
     for sync in ('same_stamp', 'latest'):  # normal scheduling: the nodes ignore a priority here
         floor = bench_graph_floor.run(min(seconds, 20.0), rate, sync, domain, lockstep=True)
         domain += 1
