@@ -81,6 +81,34 @@ def test_bench_runs_cycles_on_the_lockstep_graph_switches_models_and_records(
     assert np.max(np.abs(x[:, 2])) < 0.3
 
 
+def test_a_switch_the_dead_friction_estimator_never_answers_skips_its_runs_and_the_plan_ends(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """The estimator is SIGKILLed in the first window: the next switch goes unanswered.
+
+    The controller uses the newest estimate (``friction_sync: latest``), so the lockstep loop runs
+    on; the bench gives up on the switch after ``switch_timeout_s`` of state time, says so, skips
+    that scheme's run, and ends the plan with the bag of what did run closed and scored.
+    """
+    bag = tmp_path / 'bench_bag'
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep')
+        estimator = graph.start('furuta_friction', 'friction_estimator')
+        graph.start('furuta_controller', 'controller', 'use_sim_time:=true', 'friction_sync:=latest')
+        bench = graph.start('furuta_bench', 'bench', 'cycles:=[zero]', 'schemes:=[none,coulomb]',
+                            'repeats:=1', 'duration_s:=2.0', 'settle_s:=0.5', 'switch_timeout_s:=1.0',
+                            f'record_bag:={bag}')
+        bench_log = tmp_path / 'bench.log'
+        assert wait_for(lambda: 'START zero/none' in bench_log.read_text(), 120), graph.logs()
+        os.killpg(estimator.pid, signal.SIGKILL)
+        assert bench.wait(timeout=120) == 0, graph.logs()
+        log = bench_log.read_text()
+    assert ("model = 'coulomb': no answer to the switch within switch_timeout_s = 1 s; its runs are "
+            'skipped') in log, log
+    assert 'END zero/none' in log and 'START zero/coulomb' not in log, log
+    windows = score.score_bag(bag, problems=(problems := []))
+    assert problems == [] and [(w.scheme, w.samples) for w in windows] == [('none', 2000)], problems
+
+
 MARKER_PUBLISHER = pathlib.Path(__file__).parent / 'helpers' / 'marker_publisher.py'
 
 

@@ -13,6 +13,7 @@ bench:
     step_period_s: 10.0  # step period [s] [0.01 .. 3600.0]
     chirp_c1: 0.0075  # chirp coefficient c1 of eq. 3.18 [1/s²] [0.0 .. 100.0]
     friction_node: /friction_estimator  # node whose `model` parameter is switched
+    switch_timeout_s: 10.0  # state time a model switch waits for the friction node's answer [s]; unanswered, that scheme's runs are skipped and logged [0.01 .. 3600.0]
     experiment: cycles  # cycles: the test cycles through the controller; or an identification experiment driving /furuta/arm_torque itself (pendulum detached, no controller) one of: cycles, ramp, constant, presliding, p_oscillation, velocity
     levels: [0.02]  # identification: moment [Nm], ramp amplitude [Nm], K_p [V/rad] or velocity reference [rad/s] per run
     k_u: 10.96  # identification: voltage constant for P control [V/Nm] [0.01 .. 1000.0]

@@ -3,7 +3,7 @@
 Publishes /furuta/reference for the cycle in progress (zero, step, chirp; section 3.2.2) and
 /furuta/cycle START/END around each evaluation window (3.2.1); between runs it switches the
 friction model as ``ros2 param set /friction_estimator model ...`` does and waits for the answer
-(a refused scheme's runs are skipped and logged). Its clock is the stamp of
+(a refused or unanswered scheme's runs are skipped and logged). Its clock is the stamp of
 /furuta/measured_state: the same against plant_sim (real time or lockstep) and the device. With
 ``record_bag`` it starts a recorder (its own process, crash-safe), closes it at the end and
 scores the bag as ``furuta score`` does: the table in its log, ``<bag>.score.json`` and
@@ -28,19 +28,7 @@ from furuta_bench.analysis.score import bench_report
 from furuta_bench.bags.bagio import CONTRACT
 from furuta_bench.bags.recorder_process import reader_node_name, start_recorder, stop_recorder
 from furuta_interfaces.msg import CycleMarker
-from furuta_ros_support.ros_plumbing import (
-    CONTRACT_QOS,
-    MARKER_QOS,
-    StatePublisher,
-    TorquePublisher,
-    apply_nice,
-    cycle_marker_message,
-    declare_read_only,
-    set_string_parameter,
-    spin,
-    subscribe_controller_status,
-    subscribe_raw,
-)
+from furuta_ros_support import ros_plumbing as plumbing
 
 DRAIN_S = 1.0  # wall time for the last END and states to reach the recorder before it closes [s]
 
@@ -50,16 +38,16 @@ class BenchNode(Node):
 
     def __init__(self) -> None:
         super().__init__('bench')
-        values = declare_read_only(self, seq.BENCH_SPECS)  # the plan is fixed once the bench runs
-        apply_nice(self, values['nice'])  # before the recorder starts: it inherits the value
+        values = plumbing.declare_read_only(self, seq.BENCH_SPECS)  # the plan is fixed once the bench runs
+        plumbing.apply_nice(self, values['nice'])  # before the recorder starts: it inherits the value
         self.sequencer = seq.sequencer_from_parameters(values)
         self.identifying = values['experiment'] != 'cycles'
         if self.identifying:
-            self._torque = TorquePublisher(self, '/furuta/arm_torque')
+            self._torque = plumbing.TorquePublisher(self, '/furuta/arm_torque')
         self._stamps = seq.MarkerStamps(self.sequencer.duration_ns)
         self.shutdown_when_done = values['shutdown_when_done']
-        self._reference = StatePublisher(self, '/furuta/reference')
-        self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', MARKER_QOS)
+        self._reference = plumbing.StatePublisher(self, '/furuta/reference')
+        self._cycle = self.create_publisher(CycleMarker, '/furuta/cycle', plumbing.MARKER_QOS)
         self._client = self.create_client(SetParameters, f'{values["friction_node"]}/set_parameters')
         self._bag, scoring = values['record_bag'], values['score_bags']
         self._recorder_name, record = f'{self.get_name()}_recorder', self._bag and not scoring
@@ -67,7 +55,7 @@ class BenchNode(Node):
         # a swing-up must be caught before the first window, and no window opens before the
         # controller has received a reference (one sent before its subscription matched is lost)
         self._ready, self._caught, self._heard = False, not values['wait_for_catch'], self.identifying
-        subscribe_controller_status(self, self._on_controller)
+        plumbing.subscribe_controller_status(self, self._on_controller)
         self._last_t, self._finished = 0, False
         if scoring:  # nothing to run: score the bags, then close
             self._report(scoring.split(':'))
@@ -75,7 +63,7 @@ class BenchNode(Node):
             return
         # the newest states, not every one, to keep up with a lockstep loop (a 1000-deep queue let
         # the arm follow a late step); a lost state cannot stretch a window (END = START + duration)
-        subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, CONTRACT_QOS)
+        plumbing.subscribe_raw(self, 'state', '/furuta/measured_state', self._on_state, plumbing.CONTRACT_QOS)
         self.get_logger().info(f'bench: {len(self.sequencer.plan)} windows of {values["duration_s"]} s')
 
     def _report(self, bags: list[str]) -> None:
@@ -102,11 +90,13 @@ class BenchNode(Node):
             self._reference.publish(t, action.reference)
         for event, run in action.markers:
             stamp = self._stamps.stamp(event, t)
-            self._cycle.publish(cycle_marker_message(stamp, event, run.cycle, run.scheme, run.repeat,
-                                                     self.sequencer.duration_ns * 1e-9))
+            self._cycle.publish(plumbing.cycle_marker_message(
+                stamp, event, run.cycle, run.scheme, run.repeat, self.sequencer.duration_ns * 1e-9))
             self.get_logger().info(seq.describe_marker(event, run, stamp))
         if getattr(action, 'switch_to', None) is not None:
             self._switch(action.switch_to)
+        if getattr(action, 'unanswered', None) is not None:
+            self.get_logger().error('model = {!r}: {}; its runs are skipped'.format(*action.unanswered))
         if action.done and not self._finished:
             self._finish()
 
@@ -120,8 +110,8 @@ class BenchNode(Node):
         def answered(ok: bool, reason: str) -> None:
             if not ok:
                 self.get_logger().error(f'model = {scheme!r} refused ({reason}); its runs are skipped')
-            self.sequencer.switch_result(ok, reason, self._last_t)
-        set_string_parameter(self._client, 'model', scheme, answered)
+            self.sequencer.switch_result(ok, reason, self._last_t, scheme)
+        plumbing.set_string_parameter(self._client, 'model', scheme, answered)
 
     def _finish(self) -> None:
         self._finished = True
@@ -147,4 +137,4 @@ class BenchNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console entry ``bench``."""
-    spin(BenchNode, args)
+    plumbing.spin(BenchNode, args)

@@ -4,9 +4,11 @@ A plan is a list of runs (cycle, scheme, repeat). Fed with the stamps of the mea
 bench's clock, so it works the same in real time and in lockstep), the sequencer says per state:
 which reference to publish, which cycle markers to emit and when to switch the friction model.
 Per run: switch the model if it differs from the last run's (wait for the parameter service's
-answer), hold a zero reference for ``settle_s`` so the switch and the previous cycle's tail die
-out, emit START, play the cycle's reference for ``duration_s``, emit END at the first state at or
-after the window's end (the window is [START, END), as the scorer reads it).
+answer, at most ``switch_timeout_s`` of state time: a friction node that died or hangs does not
+stop the plan, its scheme's runs are skipped as refused), hold a zero reference for ``settle_s``
+so the switch and the previous cycle's tail die out, emit START, play the cycle's reference for
+``duration_s``, emit END at the first state at or after the window's end (the window is
+[START, END), as the scorer reads it).
 """
 
 from __future__ import annotations
@@ -50,12 +52,17 @@ def bench_plan(cycles: list[str], schemes: list[str], repeats: int) -> list[Run]
 
 @dataclasses.dataclass(frozen=True)
 class Action:
-    """What to do at one state: publish ``reference``; emit ``markers``; request ``switch_to``."""
+    """What to do at one state: publish ``reference``; emit ``markers``; request ``switch_to``.
+
+    ``unanswered``: the scheme whose switch went unanswered for ``switch_timeout_s`` at this
+    state, and the reason its runs were skipped.
+    """
 
     reference: np.ndarray
     markers: tuple[tuple[int, Run], ...] = ()
     switch_to: str | None = None
     done: bool = False
+    unanswered: tuple[str, str] | None = None
 
 
 class BenchSequencer:
@@ -65,14 +72,21 @@ class BenchSequencer:
     reference reaches the controller ahead of the state of its stamp (the controller keeps them
     by stamp). A model switch after END is requested once that lead has passed too, i.e. when
     the states themselves reach END: the window's last samples keep their scheme.
+
+    ``switch_timeout_s``: state time a switch waits for its answer. Without one the scheme's runs
+    are skipped, and the model in force is then unknown (a late answer may yet have switched it),
+    so the next run asks for its scheme whatever the last one was.
     """
 
     def __init__(self, plan: list[Run], *, duration_s: float, settle_s: float,
-                 references: dict[str, Reference] | None = None, lead_s: float = 0.0) -> None:
-        if not duration_s > 0 or not settle_s >= 0 or not lead_s >= 0:
+                 references: dict[str, Reference] | None = None, lead_s: float = 0.0,
+                 switch_timeout_s: float = 10.0) -> None:
+        if not duration_s > 0 or not settle_s >= 0 or not lead_s >= 0 or not switch_timeout_s > 0:
             raise ValueError(f'duration_s = {duration_s!r}, settle_s = {settle_s!r}, lead_s = '
-                             f'{lead_s!r}: need > 0, >= 0, >= 0')
+                             f'{lead_s!r}, switch_timeout_s = {switch_timeout_s!r}: need > 0, >= 0, '
+                             '>= 0, > 0')
         self.lead_ns = int(round(lead_s * 1e9))
+        self.switch_timeout_ns = int(round(switch_timeout_s * 1e9))
         self.plan = list(plan)
         self.duration_ns = int(round(duration_s * 1e9))
         self.settle_ns = int(round(settle_s * 1e9))
@@ -90,14 +104,21 @@ class BenchSequencer:
         """The run in progress, None when done."""
         return self.plan[self.index] if self.index < len(self.plan) else None
 
-    def switch_result(self, ok: bool, reason: str, t_ns: int) -> None:
-        """The parameter service answered; a refused scheme's runs are skipped with the reason."""
-        if self.phase != 'switching':
+    def switch_result(self, ok: bool, reason: str, t_ns: int, scheme: str | None = None) -> None:
+        """The parameter service answered; a refused scheme's runs are skipped with the reason.
+
+        ``scheme``: what the answered request asked for; an answer to an earlier request (one
+        that timed out) is ignored.
+        """
+        if self.phase != 'switching' or scheme not in (None, self.current.scheme):
             return
         if ok:
             self.active_scheme = self.current.scheme
             self.phase, self.phase_since = 'settle', t_ns
             return
+        self._skip_scheme(reason)
+
+    def _skip_scheme(self, reason: str) -> None:
         refused = self.current.scheme
         while self.current is not None and self.current.scheme == refused:
             self.skipped.append((self.current, reason))
@@ -119,10 +140,15 @@ class BenchSequencer:
             elif t_ns - self.phase_since < self.lead_ns:  # the states have not reached END yet
                 return Action(self._zero)
             else:
-                self.phase = 'switching'
+                self.phase, self.phase_since = 'switching', t_ns
                 return Action(self._zero, switch_to=run.scheme)
         if self.phase == 'switching':
-            return Action(self._zero)
+            if t_ns - self.phase_since < self.switch_timeout_ns:
+                return Action(self._zero)
+            reason = f'no answer to the switch within switch_timeout_s = {self.switch_timeout_ns * 1e-9:g} s'
+            self._skip_scheme(reason)
+            self.active_scheme, self.phase_since = None, t_ns  # unknown: a late answer may switch it
+            return dataclasses.replace(self.step(t_ns), unanswered=(run.scheme, reason))
         if self.phase == 'settle':
             if t_ns - self.phase_since < self.settle_ns:
                 return Action(self._zero)
@@ -251,7 +277,7 @@ def sequencer_from_parameters(v: dict) -> BenchSequencer | ExperimentSequencer:
                   'chirp': Reference('chirp', amplitude=a, c1=v['chirp_c1'])}
     return BenchSequencer(bench_plan(list(v['cycles']), list(v['schemes']), v['repeats']),
                           duration_s=v['duration_s'], settle_s=v['settle_s'], references=references,
-                          lead_s=v['reference_lead_s'])
+                          lead_s=v['reference_lead_s'], switch_timeout_s=v['switch_timeout_s'])
 
 
 class MarkerStamps:
@@ -289,6 +315,8 @@ BENCH_SPECS = [
     ParamSpec('step_period_s', 10.0, 'step period [s]', 0.01, 3600.0),
     ParamSpec('chirp_c1', 0.0075, 'chirp coefficient c1 of eq. 3.18 [1/s²]', 0.0, 100.0),
     ParamSpec('friction_node', '/friction_estimator', 'node whose `model` parameter is switched'),
+    ParamSpec('switch_timeout_s', 10.0, 'state time a model switch waits for the friction node\'s '
+              'answer [s]; unanswered, that scheme\'s runs are skipped and logged', 0.01, 3600.0),
     ParamSpec('experiment', 'cycles', 'cycles: the test cycles through the controller; or an '
               'identification experiment driving /furuta/arm_torque itself (pendulum detached, '
               'no controller)', choices=('cycles', *ID_EXPERIMENTS)),

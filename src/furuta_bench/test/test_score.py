@@ -154,18 +154,21 @@ def test_plan_is_repeat_major_and_refuses_bad_names() -> None:
         bench_plan(['zero'], ['none'], 0)
 
 
-def drive(seq: BenchSequencer, answer: bool | dict[str, bool] = True, period_ns: int = 10 ** 6,
+def drive(seq: BenchSequencer, answer: bool | dict[str, bool | None] = True, period_ns: int = 10 ** 6,
           limit: int = 100_000) -> list[tuple[int, str, Run | str]]:
-    """Feed 1 kHz stamps; answer switches immediately; log markers and switch requests."""
+    """Feed 1 kHz stamps; answer switches immediately (None: never); log markers and requests."""
     log = []
     for k in range(limit):
         t = k * period_ns
         a = seq.step(t)
         log += [(t, 'START' if e == START else 'END', r) for e, r in a.markers]
+        if a.unanswered is not None:
+            log.append((t, 'unanswered', a.unanswered[0]))
         if a.switch_to is not None:
             log.append((t, 'switch', a.switch_to))
             ok = answer if isinstance(answer, bool) else answer[a.switch_to]
-            seq.switch_result(ok, 'refused by test', t)
+            if ok is not None:
+                seq.switch_result(ok, 'refused by test', t, a.switch_to)
         if a.done:
             return log
     raise AssertionError('sequence did not finish')
@@ -200,6 +203,39 @@ def test_sequencer_skips_the_runs_of_a_refused_scheme() -> None:
     started = [r.scheme for _, k, r in log if k == 'START']
     assert started == ['none', 'dahl']
     assert seq.skipped == [(Run('zero', 'lugre', 0), 'refused by test')]
+
+
+def test_sequencer_skips_the_runs_of_an_unanswered_switch_and_asks_again_for_the_next() -> None:
+    """No answer within switch_timeout_s (a friction node that died): skipped, the plan goes on.
+
+    The model in force is unknown after it, so the next run asks for its scheme even though it
+    was the last one answered; each unanswered request waits the timeout once.
+    """
+    plan = bench_plan(['zero'], ['none', 'lugre'], 2)  # none, lugre, none, lugre
+    seq = BenchSequencer(plan, duration_s=0.1, settle_s=0.0, switch_timeout_s=0.05)
+    log = drive(seq, answer={'none': True, 'lugre': None})
+    events = [(k, r if isinstance(r, str) else r.scheme) for _, k, r in log]
+    assert events == [('switch', 'none'), ('START', 'none'), ('END', 'none'), ('switch', 'lugre'),
+                      ('unanswered', 'lugre'), ('switch', 'none'), ('START', 'none'), ('END', 'none'),
+                      ('switch', 'lugre'), ('unanswered', 'lugre')]
+    asked = [t for t, k, r in log if k == 'switch' and r == 'lugre']
+    gave_up = [t for t, k, _ in log if k == 'unanswered']
+    assert [b - a for a, b in zip(asked, gave_up, strict=True)] == [50 * 10 ** 6] * 2
+    reason = 'no answer to the switch within switch_timeout_s = 0.05 s'
+    assert seq.skipped == [(Run('zero', 'lugre', 0), reason), (Run('zero', 'lugre', 1), reason)]
+
+
+def test_a_late_answer_to_an_unanswered_switch_is_not_taken_for_the_next_one() -> None:
+    """The answer to the timed-out request comes while the next switch waits: ignored."""
+    seq = BenchSequencer(bench_plan(['zero'], ['lugre', 'dahl'], 1), duration_s=0.1, settle_s=0.0,
+                         switch_timeout_s=0.01)
+    assert seq.step(0).switch_to == 'lugre'
+    followed = seq.step(10 * 10 ** 6)  # the timeout: lugre skipped, dahl asked for at once
+    assert followed.unanswered[0] == 'lugre' and followed.switch_to == 'dahl'
+    seq.switch_result(True, '', 11 * 10 ** 6, 'lugre')  # late: dahl's request is still waiting
+    assert seq.phase == 'switching' and seq.active_scheme is None
+    seq.switch_result(True, '', 12 * 10 ** 6, 'dahl')
+    assert seq.phase == 'settle' and seq.active_scheme == 'dahl'
 
 
 def test_experiment_sequencer_gives_the_chapter_4_moments() -> None:

@@ -20,7 +20,7 @@ from furuta_bench.sequencer import (
 VALUES = {'cycles': ['zero', 'step'], 'schemes': ['none', 'dahl'], 'repeats': 2, 'duration_s': 1.0,
           'settle_s': 0.5, 'step_amplitude_rad': math.pi / 4, 'step_period_s': 10.0,
           'chirp_c1': 0.0075, 'experiment': 'cycles', 'levels': [0.02], 'k_u': 10.96,
-          'reference_lead_s': 0.005}
+          'reference_lead_s': 0.005, 'switch_timeout_s': 2.5}
 
 
 def test_cycles_give_the_repeat_major_plan() -> None:
@@ -28,6 +28,7 @@ def test_cycles_give_the_repeat_major_plan() -> None:
     s = sequencer_from_parameters(VALUES)
     assert isinstance(s, BenchSequencer)
     assert len(s.plan) == 8 and s.plan[0] == Run('zero', 'none', 0) and s.plan[4].repeat == 1
+    assert s.switch_timeout_ns == 2_500_000_000
 
 
 def test_an_experiment_gives_the_experiment_sequencer_and_a_bad_scheme_is_named() -> None:
@@ -61,7 +62,9 @@ def test_with_a_lead_the_switch_after_end_waits_until_the_states_reach_end() -> 
     assert end_at == [10 * ms] and switch_at == [15 * ms]  # END stamp + lead: the states' END
 
 
-def test_a_negative_lead_is_refused_naming_it() -> None:
-    """lead_s < 0 would answer states late: refused with its value."""
+def test_a_negative_lead_or_no_switch_timeout_is_refused_naming_it() -> None:
+    """lead_s < 0 would answer states late, switch_timeout_s 0 skip every switch: refused by value."""
     with pytest.raises(ValueError, match='lead_s = -0.001'):
         BenchSequencer([Run('zero', 'none', 0)], duration_s=1.0, settle_s=0.0, lead_s=-0.001)
+    with pytest.raises(ValueError, match='switch_timeout_s = 0'):
+        BenchSequencer([Run('zero', 'none', 0)], duration_s=1.0, settle_s=0.0, switch_timeout_s=0)
