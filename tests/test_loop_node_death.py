@@ -30,7 +30,7 @@ and the controller are killed and started again:
 The controller's ``stale_periods`` is 10 only from just before each kill until its fault: at 10
 periods it also latched on the ordinary stalls of this 2-core machine (an estimate 10-20 ms
 late: 2 of 4 start-ups at 500 Hz, and in 2 of 5 runs at 100 periods while a node restarted beside
-the loop), so it holds the pendulum at 500 in between.
+the loop), so it holds the pendulum at its default (1000) in between.
 
 In lockstep (the last test) a dead node stops simulated time with the loop, so the watchdogs,
 which count simulated periods, have nothing to judge: there the loop is shown to stand still
@@ -54,10 +54,10 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 #: at the issue's rates (plant_sim 1 kHz, the device 500 Hz) on demand (``python -m pytest -m
-#: realtime tests/test_loop_node_death.py``), not in ``make test``: both passed whole in 3 of 6
-#: runs here, and the failures were the machine's (an estimate 7.5 ms later than the latch bound
-#: allows; a catch after a reset lost at 1 kHz under normal scheduling, the controller answering
-#: every second state). plant_sim's loop at 250 Hz, where this machine keeps up, is in the suite.
+#: realtime tests/test_loop_node_death.py``), not in ``make test``: their latches come late when
+#: this 2-core machine stalls the loop (22-116 ms after the input's last, against 21 ms, in the
+#: latest three 1 kHz runs; docs/node_graph.md). plant_sim's loop at 250 Hz, where this machine
+#: keeps up, is in the suite.
 ON_DEMAND = pytest.mark.realtime
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -67,8 +67,13 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from furuta_bench.bags.bagread import friction_estimates, furuta_states, read_bag, wrench_torques  # noqa: E402
+from furuta_controller.controller_node import SPECS as CONTROLLER_SPECS  # noqa: E402
 
-WATCHDOG, STALE_KILL, STALE_HOLD = 10, 10, 500  # [periods]
+#: [periods]; between the kills the controller's default (1000: a restarted node's start-up
+#: beside the loop stalled plant_sim and the estimator for 500 ms in a 1 kHz run, and a hold of
+#: 500 latched again right after the clear and dropped the pendulum)
+WATCHDOG, STALE_KILL = 10, 10
+STALE_HOLD = next(spec.default for spec in CONTROLLER_SPECS if spec.name == 'stale_periods')
 #: the latch comes with the first measured state more than STALE_KILL periods after the input's
 #: last message: within a period of that, plus how late that state is itself (up to 6.5 ms in a
 #: loaded CI run at 1 kHz, 2.6 ms on the device path; at 250 Hz in the suite's setting up to
