@@ -135,15 +135,20 @@ class InputWatchdog:
     def missing_beside(self, name: str, now_ns: int, period_s: float, max_periods: int) -> list[str]:
         """At a message of input ``name`` (already :meth:`seen`): the other armed inputs stale now.
 
-        None when the message before it that was judged here came more than two periods
-        earlier: this process (or that input) stalled, and the other inputs' messages of the
-        meantime may still wait in the queue behind this one.
+        When the message before it that was judged here came more than two periods earlier,
+        this process (or that input) may have stalled, and the other inputs' messages of the
+        meantime may still wait in the queue behind this one: the inputs are then judged as of
+        that earlier message, whose own queue had been taken (messages are dispatched in the
+        order they came), so only an input already stale then is named. Skipping such messages
+        instead named nothing for as long as the states came over two periods apart, which a
+        loaded machine's 1 kHz timer does for many periods in a row (3.3 ms at p99).
         """
         previous, self._arrival_ns = self._arrival_ns, now_ns
-        if previous is None or now_ns - previous > 2 * period_s * 1e9:
+        if previous is None:
             return []
+        judged_at = now_ns if now_ns - previous <= 2 * period_s * 1e9 else previous
         return [other for other, last in self._last_ns.items()
-                if other != name and is_stale(last, now_ns, period_s, max_periods)]
+                if other != name and is_stale(last, judged_at, period_s, max_periods)]
 
     def missing(self, now_ns: int, period_s: float, max_periods: int) -> list[str]:
         """Names of the armed inputs stale at this check (none when the check came late)."""

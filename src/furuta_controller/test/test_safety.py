@@ -97,8 +97,26 @@ def test_an_input_that_stops_beside_the_state_is_named_at_the_first_state_past_t
     assert dog.age_ns('/furuta/estimated_state', 15 * ms) == 0  # never armed
 
 
+def test_an_input_is_named_beside_states_that_come_over_two_periods_apart() -> None:
+    """States 3 ms apart at 1 kHz (a loaded machine's timer): each judged as of the one before.
+
+    The estimate that stopped after 0 ms is named at the first state whose predecessor was
+    already more than 10 periods after it (at 15 ms, judged as of 12 ms), not never.
+    """
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=1)
+    state, estimate = '/furuta/measured_state', '/furuta/friction_estimate'
+    dog.seen(estimate, 0)
+    verdicts = []
+    for k in range(0, 22, 3):
+        dog.seen(state, k * ms)
+        verdicts.append((k, dog.missing_beside(state, k * ms, 1e-3, 10)))
+    assert [k for k, names in verdicts if names] == [15, 18, 21]
+    assert verdicts[-1][1] == [estimate]
+
+
 def test_no_verdict_beside_a_state_that_came_after_a_stall() -> None:
-    """A state over two periods after the one before (this process stalled): nothing is named."""
+    """A state over two periods after the one before (this process stalled): judged as of that one."""
     ms = 1_000_000
     dog = InputWatchdog(0.01, arm_after=1)
     dog.seen('/furuta/measured_state', 0)
