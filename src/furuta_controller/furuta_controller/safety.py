@@ -139,9 +139,9 @@ class InputWatchdog:
         this process (or that input) may have stalled, and the other inputs' messages of the
         meantime may still wait in the queue behind this one: the inputs are then judged as of
         that earlier message, whose own queue had been taken (messages are dispatched in the
-        order they came), so only an input already stale then is named. Skipping such messages
-        instead named nothing for as long as the states came over two periods apart, which a
-        loaded machine's 1 kHz timer does for many periods in a row (3.3 ms at p99).
+        order they came), so only an input already stale then is named. (Skipping such a
+        message would name nothing while the states come over two periods apart, as a loaded
+        machine's 1 kHz timer ticks for many periods in a row: 3.3 ms at p99.)
         """
         previous, self._arrival_ns = self._arrival_ns, now_ns
         if previous is None:
