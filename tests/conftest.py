@@ -21,12 +21,52 @@ def next_domain_id() -> int:
     return 1 + (os.getpid() * 7 + next(_domains)) % 100
 
 
+def files_in_use(root: str = '/dev/shm') -> set[str]:
+    """Paths under ``root`` that a live process has mapped or open (what /proc shows us)."""
+    used: set[str] = set()
+    for proc in pathlib.Path('/proc').glob('[0-9]*'):
+        try:
+            maps = (proc / 'maps').read_text()
+            used.update(line[line.index(root):].removesuffix(' (deleted)')
+                        for line in maps.splitlines() if root in line)
+            for fd in (proc / 'fd').iterdir():
+                target = os.readlink(fd)
+                if target.startswith(root):
+                    used.add(target)
+        except OSError:  # gone meanwhile, or not ours to read
+            continue
+    return used
+
+
+def remove_stale_fastdds_segments(root: str = '/dev/shm') -> list[str]:
+    """Remove the Fast DDS files under ``root`` that no live process has mapped or open.
+
+    Segments, ports, their locks and mutexes; returns the names removed. A SIGKILLed process leaves
+    its files behind, and Fast DDS (2.14) can hang for ever creating a participant that opens a port
+    such a process left half made (a node that never started, stuck in C where SIGINT cannot reach
+    it, after the loop-death tests; eProsima/Fast-DDS#5053, #5469). The test domains come round
+    again from run to run, and with them those ports.
+    """
+    used = files_in_use(root)
+    removed = []
+    for path in pathlib.Path(root).glob('*fastrtps_*'):
+        if str(path) not in used:
+            try:
+                path.unlink()
+                removed.append(path.name)
+            except OSError:  # another user's, or removed meanwhile
+                pass
+    return removed
+
+
 @pytest.fixture
 def ros_env() -> Iterator[dict[str, str]]:
     """Environment for a ROS child process: env.sh's variables and a domain of its own.
 
-    A `furuta param` daemon started in that domain is stopped when the test ends.
+    Fast DDS files that no live process uses are removed first (remove_stale_fastdds_segments);
+    a `furuta param` daemon started in that domain is stopped when the test ends.
     """
+    remove_stale_fastdds_segments()
     env = dict(os.environ)
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # let the child bootstrap its library path
     env['ROS_DOMAIN_ID'] = str(next_domain_id())

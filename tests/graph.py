@@ -119,7 +119,11 @@ def wait_for_nodes(env: dict[str, str], names: set[str], timeout_s: float) -> bo
     rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('test_wait_for_nodes', context=context)
     try:
-        return wait_for(lambda: names <= set(node.get_node_names()), timeout_s)
+        if wait_for(lambda: names <= set(node.get_node_names()), timeout_s):
+            return True
+        missing = sorted(names - set(node.get_node_names()))
+        print(f'wait_for_nodes: not on the graph after {timeout_s} s: {missing}')
+        return False
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
