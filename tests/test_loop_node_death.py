@@ -54,10 +54,11 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 #: at the issue's rates (plant_sim 1 kHz, the device 500 Hz) on demand (``python -m pytest -m
-#: realtime tests/test_loop_node_death.py``), not in ``make test``: their latches come late when
-#: this 2-core machine stalls the loop (22-116 ms after the input's last, against 21 ms, in the
-#: latest three 1 kHz runs; docs/node_graph.md). plant_sim's loop at 250 Hz, where this machine
-#: keeps up, is in the suite.
+#: realtime tests/test_loop_node_death.py``), not in ``make test``: on this 2-core machine a
+#: stall of the loop makes a latch late (76.7 ms after the input's last against 21 ms, once in
+#: the latest three 1 kHz runs) and Fast DDS's shared-memory transport misbehaves after a SIGKILL
+#: (a service unanswered for 30 s, a hang; docs/node_graph.md). plant_sim's loop at 250 Hz,
+#: where this machine keeps up, is in the suite.
 ON_DEMAND = pytest.mark.realtime
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -69,9 +70,9 @@ from std_srvs.srv import Trigger  # noqa: E402
 from furuta_bench.bags.bagread import friction_estimates, furuta_states, read_bag, wrench_torques  # noqa: E402
 from furuta_controller.controller_node import SPECS as CONTROLLER_SPECS  # noqa: E402
 
-#: [periods]; between the kills the controller's default (1000: a restarted node's start-up
-#: beside the loop stalled plant_sim and the estimator for 500 ms in a 1 kHz run, and a hold of
-#: 500 latched again right after the clear and dropped the pendulum)
+#: [periods]; between the kills the controller's default (1000): a restarted node's start-up
+#: beside the loop can stall plant_sim and the estimator for 500 ms at 1 kHz, and a shorter hold
+#: latches again right after the clear and drops the pendulum
 WATCHDOG, STALE_KILL = 10, 10
 STALE_HOLD = next(spec.default for spec in CONTROLLER_SPECS if spec.name == 'stale_periods')
 #: the latch comes with the first measured state more than STALE_KILL periods after the input's
