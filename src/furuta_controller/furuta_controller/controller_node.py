@@ -7,8 +7,8 @@ reference, until the next state comes (then that one: ``late_samples``); then ``
 - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
 ``drive_lag_s``), clamp to ±u_max/k_u, published with the state's stamp. A NaN or infinite input,
 or an input waited for (measured state, observer's if fed back, estimate with same_stamp) silent
-for ``stale_periods`` periods, latches a fault naming it (judged at every measured state and every
-10 ms, not right after this process stalled: ``own_stalls``): zero output until ``~/clear_fault``;
+for ``stale_periods`` periods or never received once its publisher matched, latches a fault naming
+it (:class:`~furuta_controller.safety.InputWatchdog`): zero output until ``~/clear_fault``;
 ``~/emergency_stop`` latches a stop alike. /furuta/status at 10 Hz: ``phase``, ``references_received``.
 """
 
@@ -62,6 +62,7 @@ SPECS = [
 #: loop rate would compete with the states; inputs beside the measured state are judged at each)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
 FRICTION_TOPIC = '/furuta/friction_estimate'  # watched when the law waits for it (same_stamp)
+ESTIMATED_TOPIC = '/furuta/estimated_state'  # watched when subscribed (some state observed)
 
 
 class ControllerNode(Node):
@@ -79,11 +80,10 @@ class ControllerNode(Node):
         self._clock_ns = NodeClock(self).now_ns  # a read per state and per estimate
         subscribe_raw(self, 'state', '/furuta/measured_state',
                       lambda ns, x: self._on_state(ns, x, 'measured'), CONTRACT_QOS)
-        # the observer's estimate only when some state is fed back from it (saves a message)
-        if any(self.settings.current.observed):
-            subscribe_raw(self, 'state', '/furuta/estimated_state',
-                          lambda ns, x: self._on_state(ns, x, 'estimated'), CONTRACT_QOS)
-        subscribe_raw(self, 'friction', '/furuta/friction_estimate', self._on_friction, CONTRACT_QOS)
+        self._estimated = (ESTIMATED_TOPIC,) if any(self.settings.current.observed) else ()
+        for topic in self._estimated:  # only when some state is fed back from it (saves a message)
+            subscribe_raw(self, 'state', topic, lambda t, x: self._on_state(t, x, 'estimated'), CONTRACT_QOS)
+        subscribe_raw(self, 'friction', FRICTION_TOPIC, self._on_friction, CONTRACT_QOS)
         subscribe_raw(self, 'state', '/furuta/reference', self._on_reference, CONTRACT_QOS)
         self.create_service(Trigger, '~/clear_fault', self._on_clear)
         self.create_service(Trigger, '~/emergency_stop', self._on_stop)
@@ -117,7 +117,9 @@ class ControllerNode(Node):
 
     def _watchdog(self) -> None:
         s, now = self.settings.current, self._clock_ns()
-        self._latch_stale(self._inputs.missing(now, s.sample_time, s.stale_periods), now)
+        awaited = (*self._estimated, *((FRICTION_TOPIC,) if s.use_friction and s.wait_for_friction else ()))
+        matched = [name for name in self._inputs.pending(awaited) if self.count_publishers(name)]
+        self._latch_stale(self._inputs.missing(now, s.sample_time, s.stale_periods, awaited, matched), now)
         if self.latch.active:
             self._pub.publish(now, 0.0)
         self._publish(self.loop.poll(s))  # a sample whose references stopped coming
@@ -135,9 +137,8 @@ class ControllerNode(Node):
         return response
 
     def _publish_status(self) -> None:
-        faults = self.latch.reasons + (['emergency stop'] if self.latch.emergency_stop else [])
         loop, dog = self.loop, self._inputs
-        self._status.publish(faults, {
+        self._status.publish(self.latch.listed, {
             'fault_latched': str(self.latch.active).lower(), 'phase': loop.phase,
             'late_samples': str(loop.late_samples), 'references_received': str(loop.references_received),
             'own_stalls': str(dog.check.own_stalls),

@@ -48,9 +48,14 @@ class FaultLatch:
         """Emergency stop."""
         self.emergency_stop = True
 
+    @property
+    def listed(self) -> list[str]:
+        """What is latched, the emergency stop last."""
+        return self.reasons + (['emergency stop'] if self.emergency_stop else [])
+
     def clear(self) -> list[str]:
         """Release all latches; returns what had been latched."""
-        cleared = self.reasons + (['emergency stop'] if self.emergency_stop else [])
+        cleared = self.listed
         self.reasons, self.emergency_stop = [], False
         return cleared
 
@@ -106,31 +111,60 @@ class InputWatchdog:
     :meth:`missing_beside` judges the same at each message of one input that keeps coming (the
     measured state, every period), so an input that stops beside it is named at the first such
     message more than ``max_periods`` periods after its last one, not a timer interval later.
+
+    An input the law waits for that never arms is named too (``awaited`` of :meth:`missing`):
+    once the reference input (the measured state) has armed and the awaited one's publisher is
+    matched, it is judged from the latest of those two moments and its own last message. So a
+    subscription that matched but is never delivered to (Fast DDS's shared-memory transport after
+    a SIGKILL beside it, docs/node_graph.md) is a fault named like a stopped input, where it used
+    to leave the law answering each state without its estimate, unnoticed; an input whose node
+    has not started yet (no publisher) is only waited for.
     """
 
-    def __init__(self, check_interval_s: float, arm_after: int = 100) -> None:
+    def __init__(self, check_interval_s: float, arm_after: int = 100,
+                 reference: str = '/furuta/measured_state') -> None:
         self.check = StalenessWatchdog(check_interval_s)
         self.arm_after = int(arm_after)
+        self.reference = reference  # the input that comes every period, whatever else does
         self._counts: dict[str, int] = {}
         self._last_ns: dict[str, int] = {}
         self.longest_gap_ns: dict[str, int] = {}  # per input, at on-time checks
         self._arrival_ns: int | None = None  # of the last message missing_beside judged at
+        self._seen_ns: dict[str, int] = {}  # last message of each input, armed or not
+        self._armed_ns: dict[str, int] = {}  # when each input armed
+        self._matched_ns: dict[str, int] = {}  # since when each awaited input's publisher is matched
 
     def seen(self, name: str, now_ns: int) -> None:
         """A message of input ``name`` at ``now_ns``."""
         count = self._counts[name] = self._counts.get(name, 0) + 1
+        self._seen_ns[name] = now_ns
         if count >= self.arm_after:
             self._last_ns[name] = now_ns
+            self._armed_ns.setdefault(name, now_ns)
 
     def disarm(self) -> None:
         """Forget every input (after a fault is cleared: each arms again once it runs)."""
-        self._counts.clear()
-        self._last_ns.clear()
+        for judged in (self._counts, self._last_ns, self._seen_ns, self._armed_ns, self._matched_ns):
+            judged.clear()
         self._arrival_ns = None
 
-    def age_ns(self, name: str, now_ns: int) -> int:
-        """Time since the last armed message of ``name`` [ns] (0 when it is not armed)."""
-        return now_ns - self._last_ns.get(name, now_ns)
+    def silence(self, name: str, now_ns: int) -> str:
+        """How long ``name`` has been silent at ``now_ns``, for the log of its fault."""
+        if name in self._seen_ns:
+            return f'its last {(now_ns - self._seen_ns[name]) * 1e-6:.1f} ms before'
+        since = self._awaited_since(name)
+        waited = 0.0 if since is None else (now_ns - since) * 1e-6
+        return f'none received in the {waited:.1f} ms since its publisher matched'
+
+    def pending(self, names: Iterable[str]) -> list[str]:
+        """Those of ``names`` not armed (yet, or since the last :meth:`disarm`)."""
+        return [name for name in names if name not in self._last_ns]
+
+    def _awaited_since(self, name: str) -> int | None:
+        """From when an awaited input that has not armed is judged (None: not yet)."""
+        if self.reference not in self._armed_ns or name not in self._matched_ns:
+            return None
+        return max(self._armed_ns[self.reference], self._matched_ns[name], self._seen_ns.get(name, 0))
 
     def missing_beside(self, name: str, now_ns: int, period_s: float, max_periods: int) -> list[str]:
         """At a message of input ``name`` (already :meth:`seen`): the other armed inputs stale now.
@@ -150,23 +184,36 @@ class InputWatchdog:
         return [other for other, last in self._last_ns.items()
                 if other != name and is_stale(last, judged_at, period_s, max_periods)]
 
-    def missing(self, now_ns: int, period_s: float, max_periods: int) -> list[str]:
-        """Names of the armed inputs stale at this check (none when the check came late)."""
+    def missing(self, now_ns: int, period_s: float, max_periods: int,
+                awaited: Iterable[str] = (), matched: Iterable[str] = ()) -> list[str]:
+        """Names of the inputs stale at this check (none when the check came late).
+
+        The armed inputs, and those of ``awaited`` (what the law waits for, beside the measured
+        state) not armed yet whose publisher is among ``matched`` (class docstring).
+        """
+        publishers = set(matched)
+        for name in list(self._matched_ns):
+            if name not in publishers:  # its publisher went: judged afresh when one comes
+                del self._matched_ns[name]
+        for name in publishers:
+            self._matched_ns.setdefault(name, now_ns)
         if not self.check.on_time(now_ns):
             return []
         for name, last in self._last_ns.items():
             self.longest_gap_ns[name] = max(self.longest_gap_ns.get(name, 0), now_ns - last)
-        return [name for name, last in self._last_ns.items()
-                if is_stale(last, now_ns, period_s, max_periods)]
+        stale = [name for name, last in self._last_ns.items()
+                 if is_stale(last, now_ns, period_s, max_periods)]
+        return stale + [name for name in self.pending(awaited)
+                        if is_stale(self._awaited_since(name), now_ns, period_s, max_periods)]
 
 
 def latch_stale(latch: FaultLatch, dog: InputWatchdog, names: Iterable[str], now_ns: int,
                 max_periods: int, ignored: Iterable[str] = ()) -> list[str]:
     """Latch ``no NAME for N periods`` for each stale input of ``names`` not ``ignored``.
 
-    Returns the reasons newly latched, each with the input's age at ``now_ns``, for the log.
+    Returns the reasons newly latched, each with how long the input was silent, for the log.
     """
     skip = set(ignored)
-    return [f'{reason} (its last {dog.age_ns(name, now_ns) * 1e-6:.1f} ms before)'
+    return [f'{reason} ({dog.silence(name, now_ns)})'
             for name in names if name not in skip
             and latch.trip(reason := f'no {name} for {max_periods} periods')]

@@ -3,6 +3,8 @@
 import math
 import random
 
+import pytest
+
 from furuta_controller.safety import (
     FaultLatch,
     InputWatchdog,
@@ -93,8 +95,7 @@ def test_an_input_that_stops_beside_the_state_is_named_at_the_first_state_past_t
         dog.seen(state, k * ms)
         verdicts.append((k, dog.missing_beside(state, k * ms, 1e-3, 10)))
     assert [k for k, names in verdicts if names] == list(range(15, 20))  # 11 ms > 10 periods
-    assert verdicts[-1][1] == [estimate] and dog.age_ns(estimate, 15 * ms) == 11 * ms
-    assert dog.age_ns('/furuta/estimated_state', 15 * ms) == 0  # never armed
+    assert verdicts[-1][1] == [estimate] and dog.silence(estimate, 15 * ms) == 'its last 11.0 ms before'
 
 
 def test_an_input_is_named_beside_states_that_come_over_two_periods_apart() -> None:
@@ -113,6 +114,72 @@ def test_an_input_is_named_beside_states_that_come_over_two_periods_apart() -> N
         verdicts.append((k, dog.missing_beside(state, k * ms, 1e-3, 10)))
     assert [k for k, names in verdicts if names] == [15, 18, 21]
     assert verdicts[-1][1] == [estimate]
+
+
+STATE, ESTIMATE = '/furuta/measured_state', '/furuta/friction_estimate'
+
+
+def test_an_awaited_input_never_received_is_named_once_its_publisher_matched() -> None:
+    """Not armed, awaited: judged from the latest of the state arming, the match, its last message.
+
+    The state arms at 4 ms (arm_after 5); no publisher of the estimate until 30 ms: only waited
+    for. Matched at 30 ms, nothing received: named at the first on-time check over 10 periods
+    later (41 ms), with the time since the match in its log text.
+    """
+    ms = 1_000_000
+    dog = InputWatchdog(0.001, arm_after=5)
+    verdicts = {}
+    for k in range(60):
+        dog.seen(STATE, k * ms)
+        matched = [ESTIMATE] if k >= 30 else []
+        verdicts[k] = dog.missing(k * ms, 1e-3, 10, awaited=[ESTIMATE], matched=matched)
+    assert [k for k, names in verdicts.items() if names] == list(range(41, 60))
+    assert verdicts[41] == [ESTIMATE]
+    assert dog.silence(ESTIMATE, 41 * ms) == 'none received in the 11.0 ms since its publisher matched'
+    assert dog.pending([ESTIMATE, STATE]) == [ESTIMATE]
+
+
+@pytest.mark.parametrize(('estimates_until_ms', 'first_named_ms'), [
+    (None, None),  # the estimate comes every period and arms: never named
+    (20, 31),  # it stopped before arming (3 of 5 messages after the match): from its last one
+])
+def test_an_awaited_input_that_comes_is_not_named_and_one_that_stops_before_arming_is(
+        estimates_until_ms: int | None, first_named_ms: int | None) -> None:
+    """The estimates start at 18 ms (matched from 10 ms): the state armed at 4 ms, no latch."""
+    ms = 1_000_000
+    dog = InputWatchdog(0.001, arm_after=5)
+    named = []
+    for k in range(60):
+        dog.seen(STATE, k * ms)
+        if k >= 18 and (estimates_until_ms is None or k <= estimates_until_ms):
+            dog.seen(ESTIMATE, k * ms)
+        if dog.missing(k * ms, 1e-3, 10, awaited=[ESTIMATE], matched=[ESTIMATE] if k >= 10 else []):
+            named.append(k)
+    assert (named[0] if named else None) == first_named_ms
+
+
+def test_an_awaited_input_is_judged_afresh_after_a_clear_and_after_its_publisher_went() -> None:
+    """A clear (disarm) forgets the arming and the match; a publisher gone and back restarts its clock."""
+    ms = 1_000_000
+    dog = InputWatchdog(0.001, arm_after=1)
+    dog.seen(STATE, 0)
+    assert dog.missing(0, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == []
+    assert dog.missing(1 * ms, 1e-3, 10, [ESTIMATE], []) == []  # its publisher went
+    for k in range(2, 13):
+        dog.seen(STATE, k * ms)
+        assert dog.missing(k * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == []  # matched again at 2 ms
+    dog.seen(STATE, 13 * ms)
+    assert dog.missing(13 * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == [ESTIMATE]
+    dog.disarm()  # a clear: the state arms again first
+    assert dog.missing(14 * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == []
+    assert dog.missing(40 * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == []  # late check: no verdict
+    assert dog.missing(41 * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]) == []  # no state armed since
+    named = []
+    for k in range(42, 60):  # the state armed again at 42 ms
+        dog.seen(STATE, k * ms)
+        if dog.missing(k * ms, 1e-3, 10, [ESTIMATE], [ESTIMATE]):
+            named.append(k)
+    assert named[0] == 53
 
 
 def test_no_verdict_beside_a_state_that_came_after_a_stall() -> None:
