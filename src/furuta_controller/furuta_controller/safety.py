@@ -211,9 +211,12 @@ def latch_stale(latch: FaultLatch, dog: InputWatchdog, names: Iterable[str], now
                 max_periods: int, ignored: Iterable[str] = ()) -> list[str]:
     """Latch ``no NAME for N periods`` for each stale input of ``names`` not ``ignored``.
 
-    Returns the reasons newly latched, each with how long the input was silent, for the log.
+    An input latched already stays latched once, whatever N was then (``stale_periods`` set
+    anew while latched does not name the same silence twice). Returns the reasons newly
+    latched, each with how long the input was silent, for the log.
     """
     skip = set(ignored)
+    skip.update(name for name in names if any(r.startswith(f'no {name} for ') for r in latch.reasons))
     return [f'{reason} ({dog.silence(name, now_ns)})'
             for name in names if name not in skip
             and latch.trip(reason := f'no {name} for {max_periods} periods')]

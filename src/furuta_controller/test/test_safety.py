@@ -11,6 +11,7 @@ from furuta_controller.safety import (
     StalenessWatchdog,
     all_finite,
     is_stale,
+    latch_stale,
     safe_torque,
 )
 from furuta_plant_sim.model import FurutaParams
@@ -196,3 +197,20 @@ def test_no_verdict_beside_a_state_that_came_after_a_stall() -> None:
     dog.disarm()
     dog.seen('/furuta/measured_state', 52 * ms)
     assert dog.missing_beside('/furuta/measured_state', 52 * ms, 1e-3, 10) == []
+
+
+def test_a_latched_input_is_named_once_whatever_stale_periods_becomes() -> None:
+    """Latched at 10 periods, then judged at 1000 (set anew while latched): no second fault."""
+    ms = 1_000_000
+    dog, latch = InputWatchdog(0.001, arm_after=1), FaultLatch()
+    dog.seen(STATE, 0)
+    dog.seen(ESTIMATE, 0)
+    assert latch_stale(latch, dog, [ESTIMATE], 11 * ms, 10) == [
+        f'no {ESTIMATE} for 10 periods (its last 11.0 ms before)']
+    assert latch_stale(latch, dog, [ESTIMATE, STATE], 1100 * ms, 1000) == [
+        f'no {STATE} for 1000 periods (its last 1100.0 ms before)']
+    assert latch.reasons == [f'no {ESTIMATE} for 10 periods', f'no {STATE} for 1000 periods']
+    assert latch_stale(latch, dog, [ESTIMATE], 1200 * ms, 10, ignored=[ESTIMATE]) == []
+    latch.clear()
+    assert latch_stale(latch, dog, [ESTIMATE], 1300 * ms, 1000) == [
+        f'no {ESTIMATE} for 1000 periods (its last 1300.0 ms before)']
