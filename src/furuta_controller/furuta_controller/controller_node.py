@@ -37,7 +37,7 @@ SPECS = [
     ParamSpec('sample_time', 1e-3, 'controller period T [s] (the graph period)', 1e-5, 1.0),
     ParamSpec('Q_diag', [100.0, 1.0, 1 / 0.09, 0.25], 'LQ state weights (Table C.2)'),
     ParamSpec('R', 5000.0, 'LQ input weight (Table C.2)', 1e-9, 1e12),
-    ParamSpec('observed', [False] * 4, 'per state, use the observer estimate (B.2.3); read at start-up'),
+    ParamSpec('observed', [False] * 4, 'per state, feed back the observer estimate (B.2.3)', read_only=True),
     ParamSpec('use_friction', True, 'add the friction estimate to the torque'),
     ParamSpec('friction_sync', 'same_stamp', 'same_stamp: wait for the estimate of this state '
               '(exact, as the lockstep runner); latest: use the newest estimate, at most a period '
