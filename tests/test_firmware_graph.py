@@ -61,7 +61,7 @@ def test_the_loop_holds_the_pendulum_through_an_encoder_board(
         graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}', 'board:=auto', RT)
         assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, graph.logs())
         released = time.monotonic()
-        assert spin_until(monitor, lambda: thetas[-1][0] - released > 6.0, 30), graph.logs()
+        assert spin_until(monitor, lambda: bool(thetas) and thetas[-1][0] - released > 6.0, 30), graph.logs()
         late = np.abs([th for t, th in thetas if t > released])
         if device == 'native firmware':
             os.kill(board.pid, signal.SIGUSR2)  # the e-stop pressed

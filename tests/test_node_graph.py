@@ -113,6 +113,52 @@ def test_non_finite_input_latches_zero_torque_until_cleared(
         assert spin_until(monitor, lambda: bool(torques), 30) and set(torques) == {0.0}
 
 
+def test_an_estimate_waited_for_that_never_comes_latches_once_its_publisher_is_matched(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """friction_sync same_stamp, states at about 500 Hz from the test, no estimate ever.
+
+    With no publisher of /furuta/friction_estimate the controller only waits for one: no fault
+    for 1.5 s after the state armed, and commands come (each state answered without its
+    estimate). Then a publisher that never publishes appears (a subscription matched that is
+    never delivered to, as Fast DDS's shared-memory transport can leave one): the controller
+    latches ``no /furuta/friction_estimate for 50 periods`` and says none was received.
+    """
+    torques: list[float] = []
+    status: list[tuple[float, int, str]] = []
+    monitor.create_subscription(WrenchStamped, '/furuta/arm_torque',
+                                lambda m: torques.append(m.wrench.torque.z), 100)
+    monitor.create_subscription(DiagnosticArray, '/furuta/status', lambda m: status.extend(
+        (time.monotonic(), s.level, s.message) for s in m.status if s.name == 'controller'), 100)
+    pub = monitor.create_publisher(FurutaState, '/furuta/measured_state', 100)
+    k = [0]
+
+    def send() -> None:
+        k[0] += 1
+        pub.publish(state_message(time.monotonic_ns(), (0.0, 0.0, 0.01, 0.0)))
+
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_controller', 'controller', 'stale_periods:=50')
+        assert spin_until(monitor, lambda: pub.get_subscription_count() > 0 and bool(status), 60)
+        monitor.create_timer(0.002, send)
+        assert spin_until(monitor, lambda: k[0] > 200 and len(torques) > 50, 30), graph.logs()
+        waited_from = time.monotonic()
+        spin_until(monitor, lambda: False, 1.5)
+        assert all(level == DiagnosticStatus.OK for t, level, _ in status if t > waited_from), status[-3:]
+        assert torques and set(torques[-20:]) != {0.0}
+        silent = monitor.create_publisher(FrictionEstimate, '/furuta/friction_estimate', 10)
+        matched = time.monotonic()
+        fault = 'no /furuta/friction_estimate for 50 periods'
+        assert spin_until(monitor, lambda: any(level == DiagnosticStatus.ERROR and fault in text
+                                               for t, level, text in status if t > matched), 30), \
+            (status[-3:], graph.logs())
+        monitor.destroy_publisher(silent)
+        log = (graph.logdir / 'controller.log').read_text()
+        said = r' \(none received in the [\d.]+ ms since its publisher matched\)'
+        assert re.search(re.escape(fault) + said, log), log
+        torques.clear()
+        assert spin_until(monitor, lambda: len(torques) > 20, 30) and set(torques[-10:]) == {0.0}
+
+
 
 def test_plant_sim_counts_in_its_statistics_every_state_stamped_before_them(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
@@ -311,7 +357,7 @@ def test_closed_loop_through_hw_bridge_and_the_emulated_device(
         graph.start('furuta_hw_bridge', 'hw_bridge', f'port:={link}', RT)
         assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, graph.logs())
         released = time.monotonic()
-        assert spin_until(monitor, lambda: thetas[-1][0] - released > 6.0, 30), graph.logs()
+        assert spin_until(monitor, lambda: bool(thetas) and thetas[-1][0] - released > 6.0, 30), graph.logs()
     late = np.abs([th for t, th in thetas if t > released])
     last_second = np.median(late[-500:])
     print(f'hw loop: max |theta| {late.max():.3f}, median of the last second {last_second:.4f}; '
