@@ -114,7 +114,8 @@ class Watcher:
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('test_node_death', context=self.context)
         self.plant = plant
-        self.statuses: list[tuple[float, str, int, str, dict[str, str]]] = []
+        #: received (monotonic), node, level, message, values, stamped (the node's system time)
+        self.statuses: list[tuple[float, str, int, str, dict[str, str], float]] = []
         self._clients: dict[str, object] = {}
         self.node.create_subscription(DiagnosticArray, '/furuta/status', self._on_status, 100)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
@@ -123,7 +124,8 @@ class Watcher:
     def _on_status(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             self.statuses.append((time.monotonic(), s.name, s.level, s.message,
-                                  {kv.key: kv.value for kv in s.values}))
+                                  {kv.key: kv.value for kv in s.values},
+                                  msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
 
     def spin(self, seconds: float) -> None:
         """Spin for ``seconds`` of wall time."""
@@ -141,6 +143,10 @@ class Watcher:
     def latest(self, name: str) -> dict[str, str]:
         """The values of the newest status of node ``name`` (empty before the first)."""
         return next((s[4] for s in reversed(self.statuses) if s[1] == name), {})
+
+    def published_after(self, name: str, wall_s: float) -> dict[str, str] | None:
+        """The values of the first status of ``name`` stamped after ``wall_s`` (system time), if in."""
+        return next((s[4] for s in self.statuses if s[1] == name and s[5] > wall_s), None)
 
     def error_since(self, name: str, since: float, text: str) -> bool:
         """True once ``name`` reported an ERROR containing ``text`` after ``since``."""
@@ -434,6 +440,16 @@ def test_lockstep_loop_stops_while_a_node_is_dead_and_runs_on_from_where_it_stop
     def periods() -> int:
         return int(float(watcher.latest('plant_sim').get('periods', 0)))
 
+    def periods_after(wall_s: float) -> int:
+        """plant_sim's count in its first status stamped after ``wall_s``, whenever it arrives.
+
+        By plant_sim's own clock (its status, 1 Hz of wall time): after a SIGKILL beside it a
+        reader can get it over 0.5 s late (a run in which plant_sim's status of 17.06 s, 5515
+        periods, had not reached this test at 17.57 s, which then took the one before, 5513).
+        """
+        assert watcher.until(lambda: watcher.published_after('plant_sim', wall_s) is not None, 30)
+        return int(float(watcher.published_after('plant_sim', wall_s)['periods']))
+
     try:
         with Graph(ros_env, tmp_path) as graph:
             graph.start('furuta_plant_sim', 'plant_sim', 'clock_mode:=lockstep',
@@ -446,10 +462,9 @@ def test_lockstep_loop_stops_while_a_node_is_dead_and_runs_on_from_where_it_stop
             for name in ('friction_estimator', 'observer', 'controller'):
                 os.kill(procs[name].pid, signal.SIGKILL)
                 procs[name].wait()
-                watcher.spin(1.5)  # plant_sim's status, at 1 Hz of wall time, from after the kill
-                dead_from = periods()
-                watcher.spin(2.0)
-                stood[name] = (dead_from, periods())
+                killed = time.time()
+                stood[name] = (periods_after(killed + 1.5), periods_after(killed + 3.5))
+                dead_from = stood[name][0]
                 procs[name] = graph.start(*nodes[name], log_name=f'{name}_restarted')
                 assert watcher.until(lambda target=dead_from + 1000: periods() > target, 90), \
                     (name, graph.logs())
