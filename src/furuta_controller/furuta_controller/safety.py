@@ -115,8 +115,8 @@ class InputWatchdog:
     An input the law waits for that never arms is named too (``awaited`` of :meth:`missing`):
     once the reference input (the measured state) has armed and the awaited one's publisher is
     matched, it is judged from the latest of those two moments and its own last message. So a
-    subscription that matched but is never delivered to (Fast DDS's shared-memory transport after
-    a SIGKILL beside it, docs/node_graph.md) is a fault named like a stopped input, where it used
+    subscription that matched but is never delivered to (as Fast DDS's shared-memory transport
+    can leave one, docs/node_graph.md) is a fault named like a stopped input, where it used
     to leave the law answering each state without its estimate, unnoticed; an input whose node
     has not started yet (no publisher) is only waited for.
     """
@@ -152,9 +152,8 @@ class InputWatchdog:
         """How long ``name`` has been silent at ``now_ns``, for the log of its fault."""
         if name in self._seen_ns:
             return f'its last {(now_ns - self._seen_ns[name]) * 1e-6:.1f} ms before'
-        since = self._awaited_since(name)
-        waited = 0.0 if since is None else (now_ns - since) * 1e-6
-        return f'none received in the {waited:.1f} ms since its publisher matched'
+        matched = self._matched_ns.get(name, now_ns)
+        return f'none received in the {(now_ns - matched) * 1e-6:.1f} ms since its publisher matched'
 
     def pending(self, names: Iterable[str]) -> list[str]:
         """Those of ``names`` not armed (yet, or since the last :meth:`disarm`)."""
