@@ -71,6 +71,11 @@ class ControllerSettings:
     arm_limit: float = 0.0
     wait_for_reference: bool = False
 
+    @property
+    def awaits_friction(self) -> bool:
+        """True when a sample waits for the friction estimate of its stamp (same_stamp, in use)."""
+        return self.use_friction and self.wait_for_friction
+
 
 def build_settings(v: dict) -> ControllerSettings:
     """Design the LQ law for the parameter values ``v`` (python-control); refusals name the parameter."""
@@ -190,7 +195,7 @@ class StampedControlLoop:
             return None
         if not now and any(s.observed) and ns not in self._states['estimated']:
             return None
-        if not now and s.use_friction and s.wait_for_friction and ns not in self._friction:
+        if not now and s.awaits_friction and ns not in self._friction:
             return None
         if not now and self._reference_missing(s, ns):
             return None

@@ -110,14 +110,14 @@ class ControllerNode(Node):
 
     def _latch_stale(self, names: list[str], now: int) -> None:
         s = self.settings.current
-        ignored = () if s.use_friction and s.wait_for_friction else (FRICTION_TOPIC,)
+        ignored = () if s.awaits_friction else (FRICTION_TOPIC,)
         for reason in latch_stale(self.latch, self._inputs, names, now, s.stale_periods, ignored):
             self.get_logger().error(f'fault latched, torque zero until ~/clear_fault: {reason}')
             self._pub.publish(now, 0.0)
 
     def _watchdog(self) -> None:
         s, now = self.settings.current, self._clock_ns()
-        awaited = (*self._estimated, *((FRICTION_TOPIC,) if s.use_friction and s.wait_for_friction else ()))
+        awaited = (*self._estimated, *((FRICTION_TOPIC,) if s.awaits_friction else ()))
         matched = [name for name in self._inputs.pending(awaited) if self.count_publishers(name)]
         self._latch_stale(self._inputs.missing(now, s.sample_time, s.stale_periods, awaited, matched), now)
         if self.latch.active:
