@@ -133,6 +133,9 @@ class InputWatchdog:
         self._seen_ns: dict[str, int] = {}  # last message of each input, armed or not
         self._armed_ns: dict[str, int] = {}  # when each input armed
         self._matched_ns: dict[str, int] = {}  # since when each awaited input's publisher is matched
+        self._judged_ns: int | None = None  # the latest verdict as of its own time (either method)
+        #: the latest pause between such verdicts longer than two check intervals: (before, after)
+        self.last_pause_ns: tuple[int, int] | None = None
 
     def seen(self, name: str, now_ns: int) -> None:
         """A message of input ``name`` at ``now_ns``."""
@@ -149,11 +152,30 @@ class InputWatchdog:
         self._arrival_ns = None
 
     def silence(self, name: str, now_ns: int) -> str:
-        """How long ``name`` has been silent at ``now_ns``, for the log of its fault."""
+        """How long ``name`` has been silent at ``now_ns``, for the log of its fault.
+
+        With the latest pause in this process's verdicts when it ended within that silence:
+        a process that stalled judges nothing until it runs again and its queue has drained (a
+        check late, states over two periods apart), so the verdict waited for the pause's end,
+        and the log says why it came later than ``max_periods`` after the input's last message.
+        """
         if name in self._seen_ns:
-            return f'its last {(now_ns - self._seen_ns[name]) * 1e-6:.1f} ms before'
-        matched = self._matched_ns.get(name, now_ns)
-        return f'none received in the {(now_ns - matched) * 1e-6:.1f} ms since its publisher matched'
+            since = self._seen_ns[name]
+            text = f'its last {(now_ns - since) * 1e-6:.1f} ms before'
+        else:
+            since = self._matched_ns.get(name, now_ns)
+            text = f'none received in the {(now_ns - since) * 1e-6:.1f} ms since its publisher matched'
+        pause = self.last_pause_ns
+        if pause is not None and pause[1] > since:
+            text += (f'; stalled meanwhile: no verdict for {(pause[1] - pause[0]) * 1e-6:.1f} ms '
+                     f'until {(now_ns - pause[1]) * 1e-6:.1f} ms before')
+        return text
+
+    def _judging(self, now_ns: int) -> None:
+        """A verdict as of ``now_ns``: the pause since the one before, when over two check intervals."""
+        if self._judged_ns is not None and now_ns - self._judged_ns > 2 * self.check.check_interval_ns:
+            self.last_pause_ns = (self._judged_ns, now_ns)
+        self._judged_ns = now_ns
 
     def pending(self, names: Iterable[str]) -> list[str]:
         """Those of ``names`` not armed (yet, or since the last :meth:`disarm`)."""
@@ -179,7 +201,11 @@ class InputWatchdog:
         previous, self._arrival_ns = self._arrival_ns, now_ns
         if previous is None:
             return []
-        judged_at = now_ns if now_ns - previous <= 2 * period_s * 1e9 else previous
+        if now_ns - previous > 2 * period_s * 1e9:
+            judged_at = previous
+        else:
+            judged_at = now_ns
+            self._judging(now_ns)
         return [other for other, last in self._last_ns.items()
                 if other != name and is_stale(last, judged_at, period_s, max_periods)]
 
@@ -198,6 +224,7 @@ class InputWatchdog:
             self._matched_ns.setdefault(name, now_ns)
         if not self.check.on_time(now_ns):
             return []
+        self._judging(now_ns)
         for name, last in self._last_ns.items():
             self.longest_gap_ns[name] = max(self.longest_gap_ns.get(name, 0), now_ns - last)
         stale = [name for name, last in self._last_ns.items()

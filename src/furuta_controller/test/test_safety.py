@@ -82,6 +82,48 @@ def test_the_input_watchdog_names_each_input_that_stopped_once_armed() -> None:
     assert dog.missing(70 * ms, 1e-3, 10) == []
 
 
+def test_a_verdict_deferred_by_this_process_stalling_says_so_in_its_log_text() -> None:
+    """The estimate stops at 2 ms; this process stalls from the check at 10 ms to the one at 990 ms.
+
+    Named at the next on-time check (1000 ms), its log text gives the pause in verdicts and how
+    long before this one it ended; a pause over before the input's last message is not mentioned.
+    """
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=1)
+    dog.missing(0, 1e-3, 10)
+    dog.seen(ESTIMATE, 1 * ms)
+    assert dog.silence(ESTIMATE, 5 * ms) == 'its last 4.0 ms before'
+    dog.seen(ESTIMATE, 2 * ms)
+    assert dog.missing(10 * ms, 1e-3, 10) == []  # 8 ms: not yet stale
+    assert dog.missing(990 * ms, 1e-3, 10) == []  # late: no verdict
+    assert dog.missing(1000 * ms, 1e-3, 10) == [ESTIMATE]
+    assert dog.silence(ESTIMATE, 1000 * ms) == \
+        'its last 998.0 ms before; stalled meanwhile: no verdict for 990.0 ms until 0.0 ms before'
+    dog.seen(ESTIMATE, 1001 * ms)
+    assert dog.silence(ESTIMATE, 1050 * ms) == 'its last 49.0 ms before'
+
+
+def test_a_verdict_beside_states_after_this_process_stalled_gives_the_pause() -> None:
+    """States every 1 ms until 20 ms, the estimate until 15 ms; no state taken until 121 ms (a stall).
+
+    The first state after it is judged as of the one before (nothing stale then), the next, 1 ms
+    later, as of its own time: the estimate named, with the 102 ms without a verdict in its text.
+    """
+    ms = 1_000_000
+    dog = InputWatchdog(0.01, arm_after=1)
+    for k in range(21):
+        dog.seen(STATE, k * ms)
+        if k <= 15:
+            dog.seen(ESTIMATE, k * ms)
+        assert dog.missing_beside(STATE, k * ms, 1e-3, 10) == []
+    dog.seen(STATE, 121 * ms)
+    assert dog.missing_beside(STATE, 121 * ms, 1e-3, 10) == []
+    dog.seen(STATE, 122 * ms)
+    assert dog.missing_beside(STATE, 122 * ms, 1e-3, 10) == [ESTIMATE]
+    assert dog.silence(ESTIMATE, 122 * ms) == \
+        'its last 107.0 ms before; stalled meanwhile: no verdict for 102.0 ms until 0.0 ms before'
+
+
 def test_an_input_that_stops_beside_the_state_is_named_at_the_first_state_past_the_limit() -> None:
     """missing_beside: judged at each state, the estimate named once over max_periods old."""
     ms = 1_000_000
