@@ -345,11 +345,11 @@ def check_the_bag(tmp_path: pathlib.Path, period_s: float, loop: Loop) -> None:
 
     Dead from its stop to its restart (the latch, a 1 s spin, its exit: kill_an_input): its
     messages up to the stop and none after, the plant's states all through, but for the
-    plant's own stall right after a SIGKILL (STALL_AFTER_KILL_S). How
-    soon the bag has the restarted node's messages is
-    printed, not asserted: after a SIGKILL, Fast DDS 2.14's shared-memory transport can keep the
-    recorder from a restarted node's messages for long (eProsima/Fast-DDS#5469; a restarted
-    observer's after 13.4 s once here, and a restarted controller's never in the 13 s left).
+    plant's own stall right after a SIGKILL (STALL_AFTER_KILL_S). How soon the bag has the
+    restarted node's messages is printed, not asserted: after a SIGKILL, Fast DDS 2.14's
+    shared-memory transport can keep the recorder from a restarted node's messages for long
+    (eProsima/Fast-DDS#5469; a restarted observer's after 13.4 s once here, and a restarted
+    controller's never in the 13 s left).
     """
     bag = read_bag(tmp_path / 'bag')
     assert bag.problems == [], bag.problems
