@@ -254,7 +254,7 @@ class Loop:
     procs: dict[str, subprocess.Popen] = dataclasses.field(default_factory=dict)
     controller_log: str = 'controller.log'
     #: how each node is stopped: SIGKILL (a crash), or SIGTERM (a clean stop: its participant
-    #: leaves the graph, no Fast DDS shared-memory port left behind)
+    #: leaves the graph and closes its Fast DDS shared-memory ports)
     stop_signal: int = signal.SIGKILL
     #: when each node was stopped and started again (system time [ns], the clock the real-time
     #: loop stamps with)
@@ -284,6 +284,20 @@ class Loop:
         assert self.watcher.held(3.0) < HELD_RAD, (cleared, self.graph.logs())
         return cleared
 
+    def _stop(self, name: str) -> float:
+        """Send ``name`` the stop signal; when, on the test's monotonic clock (its statuses')."""
+        os.kill(self.procs[name].pid, self.stop_signal)
+        self.killed_ns[name] = time.time_ns()
+        return time.monotonic()
+
+    def _start_again(self, name: str) -> None:
+        """Once ``name`` has exited, start it again: until it answers, then a second's spin."""
+        self.procs[name].wait(timeout=30)
+        self.restarted_ns[name] = time.time_ns()
+        self.procs[name] = self.graph.start(*self.nodes()[name], log_name=f'{name}_restarted')
+        self.watcher.until_answers(name)
+        self.watcher.spin(1.0)
+
     def kill_an_input(self, name: str) -> Latch:
         """Kill ``name`` (estimator or observer): the latch, the restart, held again.
 
@@ -292,35 +306,24 @@ class Loop:
         watcher, graph = self.watcher, self.graph
         watcher.probe_parameters()
         watcher.set_stale_periods(STALE_KILL)
-        os.kill(self.procs[name].pid, self.stop_signal)
-        killed, self.killed_ns[name] = time.monotonic(), time.time_ns()
+        killed = self._stop(name)
         fault = f'no {NAMED} for {STALE_KILL} periods'
         assert watcher.until(lambda: watcher.error_since('controller', killed, fault), 5), graph.logs()
         age_ms = latched_after_ms(graph.logdir / self.controller_log, NAMED)
         watcher.set_stale_periods(STALE_HOLD)
         watcher.spin(1.0)  # the pendulum falls under zero torque meanwhile
-        self.procs[name].wait(timeout=30)
-        self.restarted_ns[name] = time.time_ns()
-        self.procs[name] = graph.start(*self.nodes()[name], log_name=f'{name}_restarted')
-        watcher.until_answers(name)
-        watcher.spin(1.0)
+        self._start_again(name)
         assert fault in self.back_up()
         return age_ms
 
     def kill_the_controller(self, plant: str, zero_text: str) -> None:
         """Kill the controller: the plant's status says torque zero; restart, held again."""
-        watcher, graph = self.watcher, self.graph
-        os.kill(self.procs['controller'].pid, self.stop_signal)
-        killed, self.killed_ns['controller'] = time.monotonic(), time.time_ns()
-        assert watcher.until(lambda: watcher.error_since(plant, killed, zero_text), 5), graph.logs()
+        watcher = self.watcher
+        killed = self._stop('controller')
+        assert watcher.until(lambda: watcher.error_since(plant, killed, zero_text), 5), self.graph.logs()
         watcher.spin(1.0)
-        self.procs['controller'].wait(timeout=30)
-        self.restarted_ns['controller'] = time.time_ns()
         self.controller_log = 'controller_restarted.log'
-        self.procs['controller'] = graph.start(*self.nodes()['controller'],
-                                               log_name='controller_restarted')
-        watcher.until_answers('controller')
-        watcher.spin(1.0)
+        self._start_again('controller')
         self.back_up()  # the clear: a start-up stall may have tripped the new controller
 
 
