@@ -1,5 +1,5 @@
 # The Quanser QUBE-Servo rotary pendulum in the thesis's plant parameters (eq. 2.25), from the
-# nominal values in ../shared/data/qube_koopman/SOURCE.txt. A plant_sim parameters file
+# nominal values in data/qube_koopman/SOURCE.txt. A plant_sim parameters file
 # (`plant_sim --ros-args -p params_file:=examples/plant_qube_servo.yaml`) and `furuta residual
 # --plant` read the same `plant:` section.
 #

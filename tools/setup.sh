@@ -90,7 +90,7 @@ fi
 
 # --- 3. repair the wheels' CMake exports -----------------------------------------------------------
 # About twenty exported CMake files hard-code the build farm's Python and numpy include paths
-# (../shared/notes/ros2-from-pip.md); point them at this venv's interpreter so rosidl can build.
+# (docs/ros2_from_pip.md); point them at this venv's interpreter so rosidl can build.
 "$venv/bin/python" - "$venv" <<'EOF'
 import pathlib, sys, sysconfig
 import numpy

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from shared_data import DATA
+from measured_data import DATA
 
 from furuta_bench.analysis import dataio
 from furuta_bench.analysis import residual as rs
@@ -26,7 +26,7 @@ def dfki(name: str, kind: str = 'gravity_joint') -> dataio.Run:
 
 def test_the_published_fit_is_reproduced_within_5_percent() -> None:
     """Every one of the five parameters within 5 % of the published value (here within 0.2 %)."""
-    (run,) = identify_runs([dfki('sysid_pd_swingup_measured.csv')])['gravity_joint']['runs']
+    (run,) = identify_runs([dfki('sysid_pd_swingup_measured.csv.gz')])['gravity_joint']['runs']
     got = {k: v['value'] for k, v in run['fit'].items()}
     for name, value in PUBLISHED.items():
         np.testing.assert_allclose(got[name], value, rtol=0.05, err_msg=name)
@@ -34,7 +34,7 @@ def test_the_published_fit_is_reproduced_within_5_percent() -> None:
 
 def test_a_cutoff_that_is_not_positive_is_refused_naming_it() -> None:
     """The preprocessing settings are checked before they are used."""
-    run = dfki('sysid_pd_swingup_measured.csv')
+    run = dfki('sysid_pd_swingup_measured.csv.gz')
     run.meta['torque_cutoff_hz'] = -1.0
     with pytest.raises(dataio.DataError, match='torque_cutoff_hz = -1.0'):
         gravity_joint_regressors(run)
@@ -42,7 +42,7 @@ def test_a_cutoff_that_is_not_positive_is_refused_naming_it() -> None:
 
 def test_a_run_without_the_measured_velocity_is_refused_naming_the_column() -> None:
     """The acceleration comes from the measured velocity: without q_dot, one clear error."""
-    run = dfki('sysid_pd_swingup_measured.csv')
+    run = dfki('sysid_pd_swingup_measured.csv.gz')
     del run.columns['q_dot']
     with pytest.raises(dataio.DataError, match="no column 'q_dot'"):
         identify_runs([run])
@@ -58,8 +58,8 @@ def test_residual_fitted_on_sysid_and_held_out_on_energy_shaping() -> None:
     stands in for what the library lacks, and is flagged as such — cutting the held-out RMS by
     28 %. Bands: the relative error before above 100 %, the cut at least 20 %, the lag flagged.
     """
-    fit = rs.segment_of(dfki('sysid_pd_swingup_measured.csv'))
-    val = rs.segment_of(dfki('energy_shaping_measured.csv'))
+    fit = rs.segment_of(dfki('sysid_pd_swingup_measured.csv.gz'))
+    val = rs.segment_of(dfki('energy_shaping_measured.csv.gz'))
     report = rs.find_effects([fit], [val])
     assert report['validation_relative_before'] > 1.0
     assert report['added'] and report['added'][0]['effect'] == 'input_lag'

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
-from shared_data import DATA
+from measured_data import DATA
 
 from furuta_bench.analysis import dataio
 from furuta_bench.analysis.identification import (
@@ -187,7 +187,7 @@ def test_qube_coulomb_friction_is_consistent_across_episodes() -> None:
     """
     runs = [dataio.load_csv(p, {'t': 't', 'phi': 'theta', 'theta': 'alpha', 'voltage': 'plant_input'},
                             meta={'kind': 'dc_motor', 'R_m': 8.4, 'k_t': 0.042, 'k_m': 0.042})
-            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv'))]
+            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv.gz'))]
     dc = identify_runs(runs)['dc_motor']
     fc = np.array([r['F_c_nm'] for r in dc['runs']])
     assert len(fc) == 3 and np.all(fc > 0)
@@ -210,3 +210,19 @@ def test_identify_cli_on_emps_prints_the_fit(tmp_path: pathlib.Path) -> None:
     assert len(bad.stderr.strip().splitlines()) == 1
 
 
+
+
+@pytest.mark.parametrize('damage', ['truncated', 'missing'])
+def test_a_damaged_or_missing_compressed_file_is_one_line_naming_it(tmp_path: pathlib.Path,
+                                                                     damage: str) -> None:
+    """A .csv.gz cut short (a partial copy) or absent: one line naming the file, exit 2."""
+    path = tmp_path / 'episode.csv.gz'
+    if damage == 'truncated':
+        whole = (DATA / 'qube_koopman' / 'qube_20230828T150615_434_696_394.csv.gz').read_bytes()
+        path.write_bytes(whole[:len(whole) // 3])
+    out = subprocess.run([str(FURUTA), 'identify', str(path), '--kind', 'dc_motor', '--columns',
+                          't=t', 'phi=theta', 'theta=alpha', 'voltage=plant_input', '--set',
+                          'R_m=8.4', 'k_t=0.042', 'k_m=0.042'], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and str(path) in out.stderr

@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
-from shared_data import DATA
+from measured_data import DATA
 
 from furuta_bench.analysis import dataio, free_arm
 from furuta_bench.analysis import residual as rs
@@ -147,7 +147,7 @@ def qube_runs() -> list[dataio.Run]:
     """The three QUBE-Servo v1 episodes, voltage-driven arm."""
     return [dataio.load_csv(p, {'t': 't', 'phi': 'theta', 'theta': 'alpha', 'voltage': 'plant_input'},
                             meta={'kind': 'dc_motor', 'R_m': 8.4, 'k_t': 0.042, 'k_m': 0.042})
-            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv'))]
+            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv.gz'))]
 
 
 def test_qube_fit_on_two_episodes_validated_on_the_third() -> None:

@@ -1,4 +1,4 @@
-"""The Furuta kind on a real pendulum: the QUBE-Servo v1 of ../shared/data/qube_koopman.
+"""The Furuta kind on a real pendulum: the QUBE-Servo v1 of data/qube_koopman.
 
 Three 20 s episodes at 500 Hz, balanced upright by a PD loop with a PRBS feedforward, encoders of
 2π/2048; voltage input, turned into motor torque with the nominal R_m, k_t, k_m (back-EMF
@@ -13,7 +13,7 @@ import functools
 import numpy as np
 import pytest
 from conftest import WORKSPACE
-from shared_data import DATA
+from measured_data import DATA
 
 from furuta_bench.analysis import dataio
 from furuta_bench.analysis import weakform as wf
@@ -31,7 +31,7 @@ def plant() -> wf.FurutaParams:
 def episodes(theta_sign: float) -> list[dataio.Run]:
     """The three episodes, the pendulum angle multiplied by ``theta_sign``."""
     return [wf.prepared_run(dataio.load_csv(p, COLUMNS, units={'theta': str(theta_sign)}, meta=META))
-            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv'))]
+            for p in sorted((DATA / 'qube_koopman').glob('qube_*.csv.gz'))]
 
 
 def test_the_recorded_pendulum_angle_runs_opposite_to_the_thesis_theta() -> None:
@@ -70,7 +70,7 @@ def test_with_the_nominal_parameters_the_torque_reads_57_percent_too_small() -> 
 
 def test_a_voltage_run_without_the_motor_constants_is_refused_naming_them() -> None:
     """Turning a voltage into torque needs R_m, k_t and k_m."""
-    run = dataio.load_csv(sorted((DATA / 'qube_koopman').glob('qube_*.csv'))[0], COLUMNS,
+    run = dataio.load_csv(sorted((DATA / 'qube_koopman').glob('qube_*.csv.gz'))[0], COLUMNS,
                           meta={'kind': 'furuta'})
     with pytest.raises(dataio.DataError, match=r'needs R_m > 0 \(--set R_m=...\), got None'):
         wf.prepared_run(run)

@@ -7,7 +7,7 @@
   (generate_parameter_library's pattern). A refusal names the parameter and keeps the old value.
 * message conversions and publishers for the topic contract and /furuta/status;
 * :func:`spin`: the EventsExecutor driven by ``spin_once`` (its ``spin()`` is broken in the
-  Jazzy wheels, ../shared/notes/ros2-from-pip.md), with the shutdown handling of ros2/examples.
+  Jazzy wheels, docs/ros2_from_pip.md), with the shutdown handling of ros2/examples.
 """
 
 from __future__ import annotations

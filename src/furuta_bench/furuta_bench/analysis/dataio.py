@@ -11,8 +11,10 @@ custom metadata ``furuta.experiment`` (YAML), which the arm experiments write.
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import math
 import pathlib
+import zlib
 
 import numpy as np
 import yaml
@@ -106,13 +108,17 @@ def _finish(source: str, raw: dict[str, np.ndarray], units: dict[str, str], meta
 
 def load_csv(path: str | pathlib.Path, columns: dict[str, str], units: dict[str, str] | None = None,
              meta: dict | None = None) -> Run:
-    """A CSV with a header row; ``columns`` maps our names to header names or 0-based indices."""
+    """A CSV with a header row; ``columns`` maps our names to header names or 0-based indices.
+
+    A name ending in ``.csv.gz`` is read through gzip as it is (how the repository keeps its data).
+    """
     path = pathlib.Path(path)
+    opener = gzip.open if is_gzip_csv(path) else open
     try:
-        with path.open() as f:
+        with opener(path, 'rt') as f:
             header = [h.strip() for h in f.readline().split(',')]
-        data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
-    except (OSError, ValueError) as exc:
+            data = np.loadtxt(f, delimiter=',', ndmin=2)
+    except (OSError, ValueError, EOFError, zlib.error) as exc:
         raise DataError(f'{path}: not a readable CSV ({exc})') from exc
     raw = {}
     for name, col in columns.items():
@@ -121,6 +127,11 @@ def load_csv(path: str | pathlib.Path, columns: dict[str, str], units: dict[str,
             raise DataError(f'{path}: column {col!r} (for {name}) not found; header: {", ".join(header)}')
         raw[name] = data[:, idx]
     return _finish(str(path), raw, units or {}, dict(meta or {}))
+
+
+def is_gzip_csv(path: str | pathlib.Path) -> bool:
+    """Whether a file name is a gzip-compressed CSV (``.csv.gz``)."""
+    return [x.lower() for x in pathlib.Path(path).suffixes[-2:]] == ['.csv', '.gz']
 
 
 def load_mat(path: str | pathlib.Path, columns: dict[str, str], units: dict[str, str] | None = None,
@@ -226,8 +237,8 @@ def load_run(path: str | pathlib.Path, *, columns: dict[str, str] | None = None,
         return run
     if not path.exists():
         raise DataError(f'{path}: no such file or bag directory')
-    if path.suffix.lower() == '.csv':
+    if path.suffix.lower() == '.csv' or is_gzip_csv(path):
         return load_csv(path, columns or {}, units, meta)
     if path.suffix.lower() == '.mat':
         return load_mat(path, columns or {}, units, meta)
-    raise DataError(f'{path}: unknown format (a bag directory, .csv or .mat)')
+    raise DataError(f'{path}: unknown format (a bag directory, .csv, .csv.gz or .mat)')

@@ -30,7 +30,7 @@ from furuta_bench.analysis.dataio import DataError, load_run, load_runs, parse_m
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta identify``."""
     from furuta_bench.analysis.identification import KINDS
-    parser.add_argument('data', nargs='*', metavar='DATA', help='bags, .csv or .mat files')
+    parser.add_argument('data', nargs='*', metavar='DATA', help='bags, .csv, .csv.gz or .mat files')
     parser.add_argument('--kind', choices=KINDS, help='experiment kind of all DATA (bags say it)')
     parser.add_argument('--columns', nargs='+', metavar='NAME=COL', help='column mapping for CSV/MAT')
     parser.add_argument('--units', nargs='+', metavar='NAME=UNIT', help='e.g. phi=deg torque=mNm')

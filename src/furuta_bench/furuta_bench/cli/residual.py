@@ -9,7 +9,7 @@ runs the last is held out (or give --validate); a single run is split into alter
 blocks. ``--model-out`` writes the extended model: the friction estimator's parameters (where an
 effect maps onto them) and the arm simulator's effects.
 
-    furuta residual ../shared/data/qube3_cable_return/cable_return_excerpt_raw.csv --kind free \
+    furuta residual data/qube3_cable_return/cable_return_excerpt_raw.csv --kind free \
         --columns t=Time phi=theta --set J_arm=1.38e-4 --report out/cable
     furuta residual FIT_BAG --validate VAL_BAG --json        # closed-loop Furuta runs, by itself
     furuta residual qube_1.csv qube_2.csv --validate qube_3.csv --kind furuta \
@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta residual``."""
     from furuta_bench.analysis import weakform  # noqa: F401 -- registers the Furuta rows' effects, named in --effects
     from furuta_bench.analysis.residual import KINDS, REGISTRY
-    parser.add_argument('data', nargs='+', metavar='DATA', help='bags, .csv or .mat files')
+    parser.add_argument('data', nargs='+', metavar='DATA', help='bags, .csv, .csv.gz or .mat files')
     parser.add_argument('--kind', choices=(*KINDS, 'furuta'),
                         help='kind of model (bags of arm runs say it; a bag of the topic contract '
                         'with the pendulum is the Furuta plant in closed loop, kind furuta)')
