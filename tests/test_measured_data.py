@@ -51,7 +51,7 @@ def test_nothing_in_the_tree_names_the_shared_folder() -> None:
 
 def test_the_finder_sees_a_named_sibling(tmp_path: pathlib.Path) -> None:
     """The pattern above matches the ways a path to it is written."""
-    for text in ('..' + '/shared/data/emps', 'x = "' + 'shared' + '/data/qube"',
+    for text in ('..' + '/shared' + '/data/emps', 'x = "' + 'shared' + '/data/qube"',
                  'see ' + '..' + '/shared'):
         assert SIBLING.search(text), text
     assert not SIBLING.search('shared memory; the shared machine; data/emps')

@@ -20,6 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'bag': ('furuta_bench.cli.bag', 'record a crash-safe bag, play one back, or inspect one'),
     'score': ('furuta_bench.cli.score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
     'identify': ('furuta_bench.cli.identify', 'friction parameters from recorded runs (chapter 4)'),
+    'predict': ('furuta_bench.cli.predict', "a rig's recorded episodes predicted in closed loop, scored"),
     'residual': ('furuta_bench.cli.residual', 'find the effect the model lacks, add it, error before/after'),
     'view': ('furuta_bench.cli.view', 'the running graph live in the Foxglove app (3D pendulum, plots)'),
     'closeloop': ('furuta_bench.cli.closeloop', 'effect -> bags -> residual -> extended model -> '

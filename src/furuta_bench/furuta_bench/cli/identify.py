@@ -14,6 +14,12 @@ records them as bags into DIR (then identifies them).
         --set R_m=8.4 k_t=0.042 k_m=0.042
     furuta identify sysid_pd_swingup_measured.csv --kind gravity_joint \\
         --columns t=time q=position q_dot=velocity torque=torque --validate energy_shaping_measured.csv
+    furuta identify data/qube_koopman_train/*.csv.gz --kind furuta --rig examples/qube_servo_v1 \\
+        --plant-out out/qube_plant.yaml --folds 4
+
+``--kind furuta`` identifies a rig's whole plant (eqs. 2.25/2.26, the drive, arm and pendulum
+friction) from its closed-loop episodes with the rig's controller in the loop (``--rig DIR``, see
+docs/rig_identification.md) and writes it as a plant_sim parameters file (``--plant-out``).
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ import math
 import pathlib
 import sys
 
+import numpy as np
+
 from furuta_bench.analysis.dataio import DataError, load_run, load_runs, parse_mapping, parse_values
 
 
@@ -31,7 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta identify``."""
     from furuta_bench.analysis.identification import KINDS
     parser.add_argument('data', nargs='*', metavar='DATA', help='bags, .csv, .csv.gz or .mat files')
-    parser.add_argument('--kind', choices=KINDS, help='experiment kind of all DATA (bags say it)')
+    parser.add_argument('--kind', choices=(*KINDS, 'furuta'),
+                        help='experiment kind of all DATA (bags say it); furuta: the whole plant')
+    parser.add_argument('--rig', metavar='DIR', help='--kind furuta: the rig folder (rig.yaml)')
+    parser.add_argument('--plant-out', metavar='FILE', help='--kind furuta: write the plant file')
+    parser.add_argument('--folds', type=int, default=0, metavar='K',
+                        help='--kind furuta: also K-fold cross-validation by episode')
     parser.add_argument('--columns', nargs='+', metavar='NAME=COL', help='column mapping for CSV/MAT')
     parser.add_argument('--units', nargs='+', metavar='NAME=UNIT', help='e.g. phi=deg torque=mNm')
     parser.add_argument('--set', nargs='+', metavar='KEY=VALUE', dest='meta',
@@ -87,8 +100,67 @@ def _format(result: dict) -> str:
     return '\n'.join(lines)
 
 
+def identify_furuta(args: argparse.Namespace) -> int:
+    """``--kind furuta``: the rig's plant from its episodes; 2 on bad input (one line)."""
+    import yaml
+
+    from furuta_bench.analysis import rig as rg
+    from furuta_bench.analysis import rig_identify as ri
+    from furuta_bench.analysis import rig_loop as rl
+    try:
+        if not args.rig:
+            raise DataError('--kind furuta needs --rig DIR (columns, signs, controller)')
+        if args.folds < 0 or args.folds == 1:
+            raise DataError(f'--folds {args.folds}: 0 (none) or at least 2')
+        rig = rg.load_rig(args.rig)
+        episodes = [rg.load_episode(path, rig) for path in args.data]
+        if not episodes:
+            raise DataError('no DATA: give the episode files')
+        fit = ri.identify_rig(episodes, rig)
+        doc = rg.plant_document(fit['vector'], rig)
+        cv = ri.cross_validate(episodes, rig, args.folds) if args.folds else None
+    except DataError as exc:
+        print(f'furuta identify: {exc}', file=sys.stderr)
+        return 2
+    names = [n for n, _, _ in rl.PARAMETERS]
+    result = {'parameters': {n: {'value': float(v), 'std': float(s), 'unit': u}
+                             for (n, u, _), v, s in zip(rl.PARAMETERS, fit['vector'], fit['std'],
+                                                        strict=True)},
+              'start': dict(zip(names, map(float, fit['start']), strict=True)),
+              'training': ri.summary(fit['scores']),
+              'training_from_start': ri.summary(fit['start_scores']), 'plant': doc}
+    if cv:
+        result['cross_validation'] = {'folds': args.folds, **cv['summary'],
+                                      'spread': dict(zip(names, map(float, np.std(cv['vectors'], 0)),
+                                                         strict=True))}
+    if args.plant_out:
+        head = (f'# Identified by `furuta identify --kind furuta --rig {args.rig}` from '
+                f'{len(episodes)} episodes\n# (docs/rig_identification.md). A plant_sim parameters '
+                'file; rig_drive: is what plant_sim does not model.\n')
+        pathlib.Path(args.plant_out).write_text(head + yaml.safe_dump(doc, sort_keys=False))
+        print(f'furuta identify: plant written to {args.plant_out}', file=sys.stderr)
+    if args.json:
+        print(json.dumps(result, indent=1, default=float))
+        return 0
+    print(f'identified from {len(episodes)} episodes ({fit["evaluations"]} closed-loop evaluations):')
+    for (name, unit, what), v, s in zip(rl.PARAMETERS, fit['vector'], fit['std'], strict=True):
+        std = '' if not math.isfinite(s) else f' ± {s:.2g}'
+        print(f'  {name:<6} {v:.5g}{std} {unit}  ({what})')
+    for label, key in (('equation-error start', 'training_from_start'), ('identified', 'training')):
+        t = result[key]
+        print(f'  {label}: training episodes %NRMSE {t["nrmse_pct_mean"]:.2f} ± '
+              f'{t["nrmse_pct_std"]:.2f}, R² {t["r2_mean"]:.4f}, {t["diverged"]} diverged')
+    if cv:
+        c = result['cross_validation']
+        print(f'  {args.folds}-fold cross-validation: held-out %NRMSE {c["nrmse_pct_mean"]:.2f} ± '
+              f'{c["nrmse_pct_std"]:.2f}, R² {c["r2_mean"]:.4f}, {c["diverged"]} diverged')
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     """Load (or simulate), identify, print, write."""
+    if args.kind == 'furuta':
+        return identify_furuta(args)
     from furuta_bench.analysis.identification import (
         ArmSetup,
         chapter4_experiments,
