@@ -11,18 +11,20 @@
     nominal: {pendulum_mass_kg: 0.024, pendulum_first_moment_kg_m: 1.548e-3, motor_resistance_ohm: 8.4}
     plant: plant.yaml                 # the identified plant (a plant_sim parameters file)
 
-The plant file is a plant_sim parameters file (``plant:``, ``effects:``, ``plant_friction:``),
-so plant_sim, the lockstep runner, `furuta residual --plant`, the controller and the observer read
-it; its ``rig_drive:`` section holds what they do not model (drive offset and dead time, arm
-spring, the Coulomb law's regularisation) and what :mod:`rig_loop` needs to rebuild the lumped
-vector exactly.
+The plant file is a plant_sim parameters file (``plant:``, ``effects:``, ``plant_friction:``):
+plant_sim (``params_file``) and `furuta residual --plant` read it as it is (the controller's and
+the observer's plant come from their own parameters, not from this file yet); its ``rig_drive:``
+section holds what plant_sim does not model (the drive's offset and dead time, an arm spring),
+so that :func:`plant_vector` rebuilds the lumped vector exactly.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import math
 import pathlib
+import zlib
 
 import numpy as np
 import yaml
@@ -101,7 +103,8 @@ def load_rig(folder: str | pathlib.Path) -> Rig:
                signs=(sign[0], sign[1]),
                quantum=tuple(2 * math.pi / c if c else 0.0 for c in counts),
                law=law, skip_samples=int(_number(doc, 'skip_samples', str(path), positive=False)),
-               velocity_samples=int(doc.get('velocity_samples', 10)),
+               velocity_samples=int(_number(doc, 'velocity_samples', str(path))
+                                    if 'velocity_samples' in doc else 10),
                pendulum_mass_kg=_number(nominal, 'pendulum_mass_kg', f'{path}: nominal'),
                pendulum_first_moment_kg_m=_number(nominal, 'pendulum_first_moment_kg_m',
                                                   f'{path}: nominal'),
@@ -111,8 +114,6 @@ def load_rig(folder: str | pathlib.Path) -> Rig:
 
 def read_columns(path: str | pathlib.Path, rig: Rig) -> tuple[list[str], np.ndarray, dict[str, int]]:
     """The episode file's header, its numbers, and the index of each role's column."""
-    import gzip
-    import zlib
     path = pathlib.Path(path)
     if not path.exists():
         raise DataError(f'{path}: no such file')

@@ -137,7 +137,11 @@ def identify_furuta(args: argparse.Namespace) -> int:
         head = (f'# Identified by `furuta identify --kind furuta --rig {args.rig}` from '
                 f'{len(episodes)} episodes\n# (docs/rig_identification.md). A plant_sim parameters '
                 'file; rig_drive: is what plant_sim does not model.\n')
-        pathlib.Path(args.plant_out).write_text(head + yaml.safe_dump(doc, sort_keys=False))
+        try:
+            pathlib.Path(args.plant_out).write_text(head + yaml.safe_dump(doc, sort_keys=False))
+        except OSError as exc:
+            print(f'furuta identify: --plant-out {args.plant_out}: {exc.strerror}', file=sys.stderr)
+            return 1
         print(f'furuta identify: plant written to {args.plant_out}', file=sys.stderr)
     if args.json:
         print(json.dumps(result, indent=1, default=float))

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from furuta_bench.analysis import rig_loop
 from furuta_bench.bags import bagread
 from furuta_bench.sim.lockstep import simulate
 from furuta_bench.sim.scenario import Scenario
@@ -30,6 +31,10 @@ def main() -> None:
     empty = np.zeros(16, np.uint8)
     bagread._scan_records(empty, 0, 16)
     bagread._message_heads(empty, np.zeros(1, np.int64))
+    p = np.zeros(rig_loop.N_PARAMETERS)
+    p[[rig_loop.I0, rig_loop.C1, rig_loop.GC2, rig_loop.EPS]] = 1.0
+    rig_loop.closed_loop_kernel(p, np.zeros(4), np.zeros((1, 2)), np.zeros(1), np.ones(7),
+                                np.zeros(4), 0.0, np.ones(2), np.zeros(2), 1)
     for model in MODEL_NAMES:
         make_estimator(model, FrictionParams(), 1e-3).step(0.1, control=0.01)
     print(f'[setup] numba kernels compiled in {time.perf_counter() - started:.1f} s')
