@@ -113,13 +113,7 @@ def load_csv(path: str | pathlib.Path, columns: dict[str, str], units: dict[str,
     A name ending in ``.csv.gz`` is read through gzip as it is (how the repository keeps its data).
     """
     path = pathlib.Path(path)
-    opener = gzip.open if is_gzip_csv(path) else open
-    try:
-        with opener(path, 'rt') as f:
-            header = [h.strip() for h in f.readline().split(',')]
-            data = np.loadtxt(f, delimiter=',', ndmin=2)
-    except (OSError, ValueError, EOFError, zlib.error) as exc:
-        raise DataError(f'{path}: not a readable CSV ({exc})') from exc
+    header, data = read_csv_table(path)
     raw = {}
     for name, col in columns.items():
         idx = int(col) if col.isdigit() else (header.index(col) if col in header else None)
@@ -127,6 +121,18 @@ def load_csv(path: str | pathlib.Path, columns: dict[str, str], units: dict[str,
             raise DataError(f'{path}: column {col!r} (for {name}) not found; header: {", ".join(header)}')
         raw[name] = data[:, idx]
     return _finish(str(path), raw, units or {}, dict(meta or {}))
+
+
+def read_csv_table(path: pathlib.Path) -> tuple[list[str], np.ndarray]:
+    """The header names and the rows (2-D) of a CSV or .csv.gz; unreadable: DataError naming it."""
+    opener = gzip.open if is_gzip_csv(path) else open
+    try:
+        with opener(path, 'rt') as f:
+            header = [h.strip() for h in f.readline().split(',')]
+            data = np.loadtxt(f, delimiter=',', ndmin=2)
+    except (OSError, ValueError, EOFError, zlib.error) as exc:
+        raise DataError(f'{path}: not a readable CSV ({exc})') from exc
+    return header, data
 
 
 def is_gzip_csv(path: str | pathlib.Path) -> bool:

@@ -21,10 +21,8 @@ so that :func:`plant_vector` rebuilds the lumped vector exactly.
 from __future__ import annotations
 
 import dataclasses
-import gzip
 import math
 import pathlib
-import zlib
 
 import numpy as np
 import yaml
@@ -32,7 +30,7 @@ import yaml
 from furuta_plant_sim.model import GRAVITY, FurutaParams, PlantParameterError
 
 from . import rig_loop as rl
-from .dataio import DataError, is_gzip_csv
+from .dataio import DataError, read_csv_table
 
 COLUMN_ROLES = ('t', 'arm', 'pendulum', 'target_arm', 'target_pendulum', 'feedforward', 'input')
 
@@ -62,18 +60,24 @@ def _number(doc: dict, key: str, where: str, *, positive: bool = True) -> float:
     return float(value)
 
 
+def _yaml_mapping(path: pathlib.Path, what: str) -> dict:
+    """A YAML file that must hold a mapping; refusals name ``what`` and the file."""
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise DataError(f'{what}: cannot read {path}: {exc.strerror}') from exc
+    except yaml.YAMLError as exc:
+        raise DataError(f'{what} {path}: not valid YAML: {exc}') from exc
+    if not isinstance(doc, dict):
+        raise DataError(f'{what} {path}: expected a mapping')
+    return doc
+
+
 def load_rig(folder: str | pathlib.Path) -> Rig:
     """Read ``rig.yaml`` of a folder; every refusal names the file and the key."""
     folder = pathlib.Path(folder)
     path = folder / 'rig.yaml'
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise DataError(f'--rig {folder}: cannot read {path}: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise DataError(f'{path}: not valid YAML: {exc}') from exc
-    if not isinstance(doc, dict):
-        raise DataError(f'{path}: expected a mapping')
+    doc = _yaml_mapping(path, f'--rig {folder}')
     columns = doc.get('columns') or {}
     missing = [r for r in COLUMN_ROLES if not isinstance(columns.get(r), str)]
     if missing:
@@ -117,13 +121,7 @@ def read_columns(path: str | pathlib.Path, rig: Rig) -> tuple[list[str], np.ndar
     path = pathlib.Path(path)
     if not path.exists():
         raise DataError(f'{path}: no such file')
-    opener = gzip.open if is_gzip_csv(path) else open
-    try:
-        with opener(path, 'rt') as f:
-            header = [h.strip() for h in f.readline().split(',')]
-            data = np.loadtxt(f, delimiter=',', ndmin=2)
-    except (OSError, ValueError, EOFError, zlib.error) as exc:
-        raise DataError(f'{path}: not a readable CSV ({exc})') from exc
+    header, data = read_csv_table(path)
     index = {}
     for role, name in rig.columns.items():
         if name not in header:
@@ -194,13 +192,8 @@ def plant_vector(path: str | pathlib.Path) -> np.ndarray:
     ``plant_friction:`` (F_c_pos, coulomb_reg_vel) and ``rig_drive:`` default to none.
     """
     path = pathlib.Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise DataError(f'--plant {path}: cannot read: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise DataError(f'--plant {path}: not valid YAML: {exc}') from exc
-    if not isinstance(doc, dict) or not isinstance(doc.get('plant'), dict):
+    doc = _yaml_mapping(path, '--plant')
+    if not isinstance(doc.get('plant'), dict):
         raise DataError(f'--plant {path}: no plant: section (plant_sim parameters YAML)')
     try:
         fp = FurutaParams.from_mapping(doc['plant'])
