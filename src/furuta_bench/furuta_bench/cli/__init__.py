@@ -17,6 +17,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'sim': ('furuta_bench.cli.sim', 'run a scenario on the fast lockstep runner, record a bag'),
     'sweep': ('furuta_bench.cli.sweep', 'run many scenarios in parallel, one bag and JSON each'),
     'param': ('furuta_bench.cli.param', 'get, set, list parameters of a running node (as ros2 param)'),
+    'topic': ('furuta_bench.cli.topic', "list a running graph's topics, echo one, measure its rate "
+              '(as ros2 topic)'),
+    'node': ('furuta_bench.cli.node', "list a running graph's nodes (as ros2 node list)"),
     'bag': ('furuta_bench.cli.bag', 'record a crash-safe bag, play one back, or inspect one'),
     'score': ('furuta_bench.cli.score', 'Q (eq. 3.20-3.21) per cycle window and scheme from bags'),
     'identify': ('furuta_bench.cli.identify', 'friction parameters from recorded runs (chapter 4)'),

@@ -17,9 +17,12 @@ records them as bags into DIR (then identifies them).
     furuta identify data/qube_koopman_train/*.csv.gz --kind furuta --rig examples/qube_servo_v1 \\
         --plant-out out/qube_plant.yaml --folds 4
 
-``--kind furuta`` identifies a rig's whole plant (eqs. 2.25/2.26, the drive, arm and pendulum
-friction) from its closed-loop episodes with the rig's controller in the loop (``--rig DIR``, see
-docs/rig_identification.md) and writes it as a plant_sim parameters file (``--plant-out``).
+``--kind furuta`` identifies a rig's whole plant (eqs. 2.25/2.26, arm and pendulum friction) from
+closed-loop runs: with ``--rig DIR``, voltage-driven episodes with the rig's controller in the
+loop (the drive too); without it, runs carrying the arm torque (bags of the topic contract), in
+the weak form. ``--plant-out`` writes a plant_sim parameters file (docs/rig_identification.md).
+
+    furuta identify out/run1 --kind furuta --plant-out out/plant.yaml     # a bag of the graph
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('data', nargs='*', metavar='DATA', help='bags, .csv, .csv.gz or .mat files')
     parser.add_argument('--kind', choices=(*KINDS, 'furuta'),
                         help='experiment kind of all DATA (bags say it); furuta: the whole plant')
-    parser.add_argument('--rig', metavar='DIR', help='--kind furuta: the rig folder (rig.yaml)')
+    parser.add_argument('--rig', metavar='DIR', help='--kind furuta: the rig folder (rig.yaml); '
+                        'without it the runs must carry the arm torque (bags, or a torque column)')
     parser.add_argument('--plant-out', metavar='FILE', help='--kind furuta: write the plant file')
     parser.add_argument('--folds', type=int, default=0, metavar='K',
                         help='--kind furuta: also K-fold cross-validation by episode')
@@ -100,6 +104,39 @@ def _format(result: dict) -> str:
     return '\n'.join(lines)
 
 
+def identify_furuta_torque(args: argparse.Namespace) -> int:
+    """``--kind furuta`` on torque-driven runs (bags, or files mapped onto phi, theta, torque)."""
+    import yaml
+
+    from furuta_bench.analysis import plant_identify as pid
+    try:
+        columns, units = parse_mapping(args.columns, '--columns'), parse_mapping(args.units, '--units')
+        runs = [load_run(p, columns=columns, units=units) for p in args.data]
+        result = pid.identify_torque_runs(runs)
+        doc = pid.plant_document(result['values'])
+    except DataError as exc:
+        print(f'furuta identify: {exc}', file=sys.stderr)
+        return 2
+    if args.plant_out:
+        try:
+            pathlib.Path(args.plant_out).write_text(
+                f'# Identified by `furuta identify --kind furuta` from {len(runs)} torque-driven runs\n'
+                '# (docs/rig_identification.md). A plant_sim parameters file.\n'
+                + yaml.safe_dump(doc, sort_keys=False))
+        except OSError as exc:
+            print(f'furuta identify: --plant-out {args.plant_out}: {exc.strerror}', file=sys.stderr)
+            return 1
+        print(f'furuta identify: plant written to {args.plant_out}', file=sys.stderr)
+    if args.json:
+        print(json.dumps({**result, 'plant': doc}, indent=1, default=float))
+        return 0
+    print(f'identified from {len(runs)} torque-driven runs ({result["windows"][0]} arm, '
+          f'{result["windows"][1]} pendulum windows):')
+    for name, unit in pid.NAMES:
+        print(f'  {name:<8} {result["values"][name]:.5g} ± {result["std"][name]:.2g} {unit}')
+    return 0
+
+
 def identify_furuta(args: argparse.Namespace) -> int:
     """``--kind furuta``: the rig's plant from its episodes; 2 on bad input (one line)."""
     import yaml
@@ -107,9 +144,9 @@ def identify_furuta(args: argparse.Namespace) -> int:
     from furuta_bench.analysis import rig as rg
     from furuta_bench.analysis import rig_identify as ri
     from furuta_bench.analysis import rig_loop as rl
+    if not args.rig:
+        return identify_furuta_torque(args)
     try:
-        if not args.rig:
-            raise DataError('--kind furuta needs --rig DIR (columns, signs, controller)')
         if args.folds < 0 or args.folds == 1:
             raise DataError(f'--folds {args.folds}: 0 (none) or at least 2')
         rig = rg.load_rig(args.rig)
