@@ -147,7 +147,12 @@ def run(args: argparse.Namespace, node, executor) -> int:
     type_name = _wait_for_type(node, executor, topic, deadline)
     if type_name is None:
         return 0
-    cls = message_class(type_name)
+    try:
+        cls = message_class(type_name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        print(f'furuta topic {args.verb}: {topic}: its type {type_name} cannot be imported here '
+              f'({exc})', file=sys.stderr)
+        return 1
     qos = _qos_of_publishers(node, topic)
     if args.verb == 'echo':
         done = []
