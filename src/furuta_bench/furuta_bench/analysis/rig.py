@@ -138,15 +138,20 @@ def read_columns(path: str | pathlib.Path, rig: Rig) -> tuple[list[str], np.ndar
 
 def load_episode(path: str | pathlib.Path, rig: Rig) -> rl.Episode:
     """One episode file of the rig, ready for :func:`rig_loop.simulate_episode`."""
-    _, data, i = read_columns(path, rig)
-    col = {role: data[:, k] for role, k in i.items()}
-    return rl.prepare_episode(str(path), col['t'], np.column_stack([col['arm'], col['pendulum']]),
+    _, data, index = read_columns(path, rig)
+    return episode_from_table(str(path), data, index, rig)
+
+
+def episode_from_table(source: str, data: np.ndarray, index: dict[str, int], rig: Rig) -> rl.Episode:
+    """An episode from the rows and role indices :func:`read_columns` gave."""
+    col = {role: data[:, k] for role, k in index.items()}
+    return rl.prepare_episode(source, col['t'], np.column_stack([col['arm'], col['pendulum']]),
                               np.column_stack([col['target_arm'], col['target_pendulum']]),
                               col['feedforward'], col['input'], rig.law, rig.signs,
                               start=rig.skip_samples, velocity_samples=rig.velocity_samples)
 
 
-def plant_document(p: np.ndarray, rig: Rig, comment: str = '') -> dict:
+def plant_document(p: np.ndarray, rig: Rig) -> dict:
     """The lumped vector as a plant_sim parameters file (see the module docstring).
 
     The scale of the vector is fixed by the rig's nominal pendulum first moment C2 (g C2 = GC2);

@@ -8,7 +8,6 @@ unless ``-a``; one full name a line, sorted. Seeing none after ``--spin-time``, 
 from __future__ import annotations
 
 import argparse
-import os
 
 DISCOVERY_S = 1.5
 
@@ -31,23 +30,15 @@ def full_names(names_and_namespaces: list[tuple[str, str]], *, hidden: bool) -> 
 
 def main(args: argparse.Namespace) -> int:
     """Discover for ``--spin-time`` seconds, print the names."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
-    from furuta_bench.cli.topic import discover
-    rclpy.init()
-    node = rclpy.create_node(f'_furuta_node_{os.getpid()}')
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    from furuta_bench.cli.topic import discover, hidden_node
     try:
-        discover(executor, args.spin_time, lambda: full_names(
-            node.get_node_names_and_namespaces(), hidden=False))
-        for name in full_names(node.get_node_names_and_namespaces(), hidden=args.all):
-            print(name)
+        with hidden_node('node') as (node, executor):
+            discover(executor, args.spin_time, lambda: full_names(
+                node.get_node_names_and_namespaces(), hidden=False))
+            for name in full_names(node.get_node_names_and_namespaces(), hidden=args.all):
+                print(name)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()

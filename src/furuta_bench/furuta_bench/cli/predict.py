@@ -85,7 +85,8 @@ def main(args: argparse.Namespace) -> int:
         loaded = []
         for path in args.episodes:
             header, data, index = rg.read_columns(path, rig)
-            loaded.append((path, header, data, index, rg.load_episode(path, rig)))
+            loaded.append((path, header, data, index,
+                           rg.episode_from_table(path, data, index, rig)))
     except DataError as exc:
         print(f'furuta predict: {exc}', file=sys.stderr)
         return 2

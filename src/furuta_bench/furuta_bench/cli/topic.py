@@ -16,6 +16,7 @@ The command's own node is hidden (its name starts with an underscore, as ros2cli
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import math
 import os
@@ -188,22 +189,34 @@ def run(args: argparse.Namespace, node, executor) -> int:
     return 0
 
 
-def main(args: argparse.Namespace) -> int:
-    """Start a hidden node, run the verb, stop cleanly on Ctrl-C."""
+@contextlib.contextmanager
+def hidden_node(kind: str):
+    """An initialised rclpy with a hidden node ``_furuta_<kind>_<pid>`` on its own executor.
+
+    Yields ``(node, executor)``; the executor, the node and rclpy are shut down after.
+    """
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    if args.verb == 'hz' and args.window < 2:
-        print(f'furuta topic hz: --window {args.window}: at least 2', file=sys.stderr)
-        return 2
+    from rclpy.executors import SingleThreadedExecutor
     rclpy.init()
-    node = rclpy.create_node(f'_furuta_topic_{os.getpid()}')
+    node = rclpy.create_node(f'_furuta_{kind}_{os.getpid()}')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        return run(args, node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
+        yield node, executor
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def main(args: argparse.Namespace) -> int:
+    """Start a hidden node, run the verb, stop cleanly on Ctrl-C."""
+    from rclpy.executors import ExternalShutdownException
+    if args.verb == 'hz' and args.window < 2:
+        print(f'furuta topic hz: --window {args.window}: at least 2', file=sys.stderr)
+        return 2
+    try:
+        with hidden_node('topic') as (node, executor):
+            return run(args, node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
