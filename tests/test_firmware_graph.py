@@ -22,7 +22,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from graph import Graph, read_lines_in_background, spin_until  # noqa: E402
+from graph import Graph, launch, read_lines_in_background, spin_until, started_pids  # noqa: E402
 
 from furuta_interfaces.msg import FurutaState  # noqa: E402
 
@@ -74,3 +74,34 @@ def test_the_loop_holds_the_pendulum_through_an_encoder_board(
     assert late.max() < 0.5, (late.max(), lines, graph.logs())
     # caught and held near upright; a pendulum still held would stay at θ0 = 0.100
     assert last_second < 0.05, (last_second, lines, graph.logs())
+
+
+def test_the_composed_hardware_graph_holds_the_pendulum_through_the_firmware(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """hw_graph.launch.yaml composed:=true: hw_bridge and the loop in one process on firmware_sim.
+
+    Released at θ0 = 0.1 rad at 500 Hz, the pendulum is caught and held for 6 s; the launch
+    started one loop process, not four.
+    """
+    thetas: list[tuple[float, float]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
+        (time.monotonic(), m.theta)), 100)
+    link = tmp_path / 'tty'
+    with Graph(ros_env, tmp_path) as graph:
+        board = graph.start_tool('furuta_hw_bridge', *DEVICES['native firmware'], '--rate', '500',
+                                 '--theta0', '0.1', '--release-after', '500', '--link', str(link))
+        assert board.stdout.readline().startswith('/dev/pts/')
+        lines = read_lines_in_background(board.stdout)
+        proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'hw_graph.launch.yaml', 'composed:=true',
+                      f'port:={link}', 'model:=lugre_freidovich', 'sample_time:=0.002')
+        graph.procs.append(proc)
+        launched = read_lines_in_background(proc.stdout)
+        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, launched[-30:])
+        released = time.monotonic()
+        held_6_s = lambda: bool(thetas) and thetas[-1][0] - released > 6.0  # noqa: E731
+        assert spin_until(monitor, held_6_s, 30), launched[-30:]
+    late = np.abs([th for t, th in thetas if t > released])
+    print(f'composed on the firmware: max |theta| {late.max():.3f}, median of the last second '
+          f'{np.median(late[-500:]):.4f}; {lines[-2:]}')
+    assert sorted(started_pids(launched)) == ['composed_graph'], launched[:10]
+    assert late.max() < 0.5 and np.median(late[-500:]) < 0.05, (late.max(), lines, launched[-30:])

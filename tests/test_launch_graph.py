@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip('rclpy')
 
@@ -27,11 +28,30 @@ from graph import (  # noqa: E402
 
 from furuta_bench.analysis.score import score_bag  # noqa: E402
 from furuta_bench.sim import runner_twin  # noqa: E402
+from furuta_bench.sim.lockstep import simulate  # noqa: E402
+from furuta_bench.sim.scenario import Scenario  # noqa: E402
+from furuta_plant_sim.model import FurutaParams  # noqa: E402
 
 
+def run_bench_launch(ros_env: dict[str, str], tmp_path: pathlib.Path, *arguments: str) -> list[str]:
+    """``furuta launch furuta_bench bench.launch.yaml ARGUMENTS`` to its end (exit 0); its output lines."""
+    proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'bench.launch.yaml', *arguments)
+    lines = read_lines_in_background(proc.stdout)
+    try:
+        code = proc.wait(timeout=240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert code == 0, '\n'.join(lines[-60:])
+    return lines
+
+
+@pytest.mark.parametrize('composed', [False, True])
 def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
-        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+        ros_env: dict[str, str], tmp_path: pathlib.Path, composed: bool) -> None:
     """bench.launch.yaml (including sim_graph.launch.yaml): one chirp window, recorded, then the end.
+
+    The same with ``composed:=true``: the four loop nodes in one composed_graph process.
 
     Its Q11 is the lockstep runner's on the same scenario (the first window starts from the
     plant's initial state, as the runner's). The compensated chirp tracks to about 1e-4 rad², so
@@ -41,18 +61,12 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     kernels on the same inputs (torques equal to 1e-12 Nm), so 0.5 % is a bound with room.
     """
     bag = tmp_path / 'bag'
-    proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'bench.launch.yaml', 'lockstep:=true',
-                  'model:=lugre_freidovich', 'cycles:=[chirp]', 'schemes:=[lugre_freidovich]',
-                  'duration_s:=3.0', 'settle_s:=0.5', f'record_bag:={bag}')
-    lines = read_lines_in_background(proc.stdout)
-    try:
-        code = proc.wait(timeout=240)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert code == 0, '\n'.join(lines[-60:])
+    lines = run_bench_launch(ros_env, tmp_path, 'lockstep:=true', 'model:=lugre_freidovich',
+                             'cycles:=[chirp]', 'schemes:=[lugre_freidovich]', 'duration_s:=3.0',
+                             'settle_s:=0.5', f'record_bag:={bag}', f'composed:={str(composed).lower()}')
     pids = started_pids(lines)
-    assert sorted(pids) == ['bench', 'controller', 'friction_estimator', 'observer', 'plant_sim']
+    assert sorted(pids) == (['bench', 'composed_graph'] if composed else
+                            ['bench', 'controller', 'friction_estimator', 'observer', 'plant_sim'])
     assert any('bench (pid' in line and 'ended: exit code 0' in line for line in lines)
     assert not [p for ps in pids.values() for p in ps if alive(p)]  # none left behind
     problems: list[str] = []
@@ -71,6 +85,63 @@ def test_the_bench_launch_runs_a_cycle_on_the_lockstep_graph_and_ends(
     assert any(line.startswith('[bench] ') and 'lugre_freidovich' in line and 'e-' in line
                for line in lines), lines[-30:]
     assert any(line.startswith('[bench] ') for line in lines)  # output prefixed by name
+
+
+def test_the_lockstep_bench_on_a_plant_file_is_the_runner_on_that_plant(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """params_file:=F: plant_sim simulates F's plant, the controller designs its LQ for it.
+
+    The runner designs its LQ for the plant it simulates; so the graph's chirp window scores as
+    the runner's on F's plant (0.5 %, as on Table C.2) only if the controller read F too: with
+    the controller's params_file left out of the launch, the graph was 22 % off. The Table C.2
+    runner is 14 % away from F's, so a graph that ignored F altogether fails too (asserted).
+    """
+    plant = {'J': 1.5 * FurutaParams().J, 'm2': 1.3 * FurutaParams().m2}
+    plant_file = tmp_path / 'plant.yaml'
+    plant_file.write_text(yaml.safe_dump({'plant': plant}))
+    bag = tmp_path / 'bag'
+    run_bench_launch(ros_env, tmp_path, 'lockstep:=true', 'model:=lugre_freidovich', 'cycles:=[chirp]',
+                     'schemes:=[lugre_freidovich]', 'duration_s:=3.0', 'settle_s:=0.5',
+                     f'record_bag:={bag}', f'params_file:={plant_file}')
+    (window,) = score_bag(bag)
+    base = Scenario(plant=FurutaParams(**plant))
+    (twin,) = runner_twin.twin_scores([window], tmp_path / 'twin', settle_s=0.5, base=base)
+    (table_c2_lq,) = runner_twin.twin_scores([window], tmp_path / 'twin_c2', settle_s=0.5)
+    print(f'chirp on the plant file: graph Q11 {window.Q11:.6e}, runner {twin.Q11:.6e} '
+          f'({window.Q11 / twin.Q11 - 1:+.3%}); Table C.2 runner {table_c2_lq.Q11:.6e}')
+    np.testing.assert_allclose(window.Q11, twin.Q11, rtol=5e-3)
+    assert abs(table_c2_lq.Q11 / twin.Q11 - 1) > 0.03
+
+
+def test_the_composed_bench_launch_in_real_time_holds_and_scores_its_windows(
+        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+    """bench.launch.yaml composed:=true in real time at 1 kHz: zero and step windows, recorded, scored.
+
+    Real time on a shared machine loses some periods; the bag holds each window's states (a
+    state every period plant_sim ticked), the zero window held near upright, the step followed as
+    the lockstep runner follows it (its Q11 within 10 %).
+    """
+    bag = tmp_path / 'bag'
+    lines = run_bench_launch(ros_env, tmp_path, 'composed:=true', 'model:=lugre_freidovich',
+                             'cycles:=[zero,step]', 'schemes:=[lugre_freidovich]', 'duration_s:=3.0',
+                             'settle_s:=1.0', f'record_bag:={bag}')
+    assert sorted(started_pids(lines)) == ['bench', 'composed_graph']
+    problems: list[str] = []
+    windows = {w.cycle: w for w in score_bag(bag, problems=problems)}
+    assert sorted(windows) == ['step', 'zero'], (problems, lines[-40:])
+    for w in windows.values():  # 3 s at 1 kHz of the node clock: states of ticks, not of periods
+        assert 2000 <= w.samples <= 3100, (w, problems)
+    # the lockstep runner's step window after 1 s of settling (real-time stamps are the wall clock's,
+    # so the runner's twin of a window cannot be found by its stamps)
+    runner = simulate(scenario=Scenario(duration=4.0).with_changes(**{
+        'estimator.model': 'lugre_freidovich', 'cycle.kind': 'step', 'cycle.start': 1.0,
+        'cycle.duration': 3.0})).error_matrix()[0, 0]
+    print(f"composed real time: zero Q11 {windows['zero'].Q11:.3e}, step Q11 {windows['step'].Q11:.4f} "
+          f"(runner {runner:.4f}), {windows['zero'].samples} / {windows['step'].samples} states; "
+          f'{problems}')
+    assert windows['zero'].Q11 < 1e-3  # held: standing still at the top
+    # followed as the lockstep runner follows it: real time differs by the periods it missed
+    np.testing.assert_allclose(windows['step'].Q11, runner, rtol=0.1)
 
 
 def test_ctrl_c_stops_every_node(ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:

@@ -202,6 +202,41 @@ def test_plant_sim_counts_in_its_statistics_every_state_stamped_before_them(
     assert tripped[2] - before[2] == between, (before, tripped, between)
 
 
+def test_plant_sim_warns_once_while_the_loop_misses_more_than_it_tolerates(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """A loop that answers one state in four (200 Hz): WARN on the status naming the remedies.
+
+    The log says it once; answered again at every state, the status is OK again once the last
+    5 s window holds no more than the tolerance (10 %).
+    """
+    statuses: list[tuple[bytes, str]] = []
+    commands = monitor.create_publisher(WrenchStamped, '/furuta/arm_torque', 100)
+    every = [4]
+    seen = [0]
+
+    def on_state(m: FurutaState) -> None:
+        seen[0] += 1
+        if seen[0] % every[0] == 0 or seen[0] == 1:
+            commands.publish(torque_message(stamp_ns(m.header), 0.0))
+
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', on_state, 1000)
+    monitor.create_subscription(DiagnosticArray, '/furuta/status', lambda m: statuses.extend(
+        (st.level, st.message) for st in m.status if st.name == 'plant_sim'), 100)
+    with Graph(ros_env, tmp_path) as graph:
+        graph.start('furuta_plant_sim', 'plant_sim', 'rate_hz:=200.0', 'watchdog_periods:=100')
+        assert spin_until(monitor, lambda: any(lv == DiagnosticStatus.WARN for lv, _ in statuses), 60), \
+            (statuses[-3:], graph.logs())
+        every[0] = 1
+        warned = len(statuses)
+        assert spin_until(monitor, lambda: any(lv == DiagnosticStatus.OK for lv, _ in statuses[warned:]),
+                          30), (statuses[-3:], graph.logs())
+        log = (tmp_path / 'plant_sim.log').read_text()
+    message = next(msg for lv, msg in statuses if lv == DiagnosticStatus.WARN)
+    assert 'of the periods of the last 5 s missed (tolerance 10 %)' in message, message
+    assert 'composed:=true' in message and 'realtime_priority:=50' in message and 'rate_hz' in message
+    assert log.count('of the periods of the last 5 s missed') == 1, log
+
+
 def test_realtime_priority_schedules_the_node_process_and_is_read_only(
         ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
     """``realtime_priority:=10`` is applied at start and cannot be changed live.

@@ -9,9 +9,13 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from furuta_bench.bags import bagio
-from furuta_bench.sim.scenario import Scenario
+from furuta_bench.sim.lockstep import simulate
+from furuta_bench.sim.scenario import Scenario, with_plant_file
 from furuta_bench.sim.sweep import run_sweep, sweep_from_mapping
 from furuta_controller.metrics import error_matrix
+from furuta_friction.params import FrictionParams
+from furuta_plant_sim.model import FurutaParams
+from furuta_plant_sim.plant import PlantEffects
 from furuta_ros_support import cdr
 
 FURUTA = pathlib.Path(__file__).resolve().parents[3] / '.venv' / 'bin' / 'furuta'
@@ -92,6 +96,36 @@ def test_furuta_sim_names_bad_input(tmp_path: pathlib.Path) -> None:
     out = subprocess.run([str(FURUTA), 'sim', str(scenario)], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2 and 'sigma_0 = -5' in out.stderr
+
+
+def test_furuta_sim_runs_the_plant_of_a_plant_file(tmp_path: pathlib.Path) -> None:
+    """--plant F: F's plant, plant friction and effects, the LQ designed for that plant.
+
+    The Q printed is the in-process runner's on a scenario built from F's values by hand; the
+    plant differs enough from Table C.2 that the default scenario's Q11 is not it. A rig's
+    ``rig_drive:`` section (what plant_sim does not model) is left out; a bad value is named.
+    """
+    plant_file = tmp_path / 'plant.yaml'
+    plant_file.write_text('plant: {J: 0.0021, m2: 0.0338, k_u: 12.0}\nplant_friction: {F_c_pos: 0.012, '
+                          'F_c_neg: 0.012}\neffects: {pendulum_viscous: 2.0e-5}\n'
+                          'rig_drive: {voltage_offset_v: 0.07}\n')
+    out = subprocess.run([str(FURUTA), 'sim', '--plant', str(plant_file), '--cycle', 'step',
+                          '--duration', '2', '--json'], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    by_hand = Scenario(plant=FurutaParams(J=0.0021, m2=0.0338, k_u=12.0),
+                       plant_friction=FrictionParams(F_c_pos=0.012, F_c_neg=0.012),
+                       effects=PlantEffects(pendulum_viscous=2e-5)).with_changes(
+        **{'cycle.kind': 'step', 'duration': 2.0, 'cycle.duration': 2.0})
+    assert with_plant_file(Scenario(), plant_file).plant == by_hand.plant
+    expected = simulate(scenario=by_hand).error_matrix()
+    np.testing.assert_allclose(json.loads(out.stdout)['Q'], expected, rtol=1e-9)
+    default = simulate(scenario=Scenario().with_changes(
+        **{'cycle.kind': 'step', 'duration': 2.0, 'cycle.duration': 2.0})).error_matrix()
+    assert abs(default[0, 0] / expected[0, 0] - 1) > 0.05
+    plant_file.write_text('plant: {J: -1.0}\n')
+    bad = subprocess.run([str(FURUTA), 'sim', '--plant', str(plant_file)], capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and str(plant_file) in bad.stderr and 'J = -1.0' in bad.stderr, bad.stderr
 
 
 def test_sweep_gives_the_same_numbers_locally_and_on_a_dask_local_cluster(

@@ -55,6 +55,18 @@ def test_real_time_is_the_default() -> None:
     assert params(plan, 'controller')['use_sim_time'] == 'false'
 
 
+@pytest.mark.parametrize('graph, readers', [
+    ('sim_graph.launch.yaml', ['plant_sim', 'observer', 'controller']),
+    ('hw_graph.launch.yaml', ['observer', 'controller'])])
+def test_a_plant_file_reaches_every_node_that_models_the_plant(graph: str, readers: list[str]) -> None:
+    """params_file:=F: the plant simulates F, the controller's LQ and the observer's model are F's."""
+    plan = load(graph, params_file='/rigs/qube/plant.yaml')
+    given = [n.executable for n in plan.nodes if 'params_file' in dict(n.params)]
+    assert given == readers
+    assert {yaml.safe_load(params(plan, n)['params_file']) for n in readers} == {'/rigs/qube/plant.yaml'}
+    assert params(load(graph), readers[0])['params_file'] in ("''", '""', '')  # default: Table C.2
+
+
 @pytest.mark.parametrize('graph, first, own_argument', [('sim', 'plant_sim', 'lockstep'),
                                                         ('hw', 'hw_bridge', 'port')])
 def test_the_bench_includes_either_graph(graph: str, first: str, own_argument: str) -> None:
@@ -161,3 +173,27 @@ def test_substitutions_nest_and_values_are_not_read_again(tmp_path: pathlib.Path
     (node,) = load_launch_file(path, {'dir': str(tmp_path), 'raw': '$(var dir)'}, find_share=share).nodes
     assert node.name == '$(var dir)'
     assert yaml.safe_load(dict(node.params)['d']) == '<inside\n>'
+
+
+@pytest.mark.parametrize('graph, arguments', [
+    ('sim_graph.launch.yaml', {'lockstep': 'true', 'model': 'coulomb'}),
+    ('sim_graph.launch.yaml', {'rate_hz': '500.0', 'sample_time': '0.002', 'realtime_priority': '50'}),
+    ('hw_graph.launch.yaml', {'port': '/dev/ttyACM0', 'baud': '1000000'})])
+def test_composed_is_one_process_with_the_parameters_of_the_four(graph: str, arguments: dict) -> None:
+    """composed:=true: one composed_graph with every parameter the four processes get, none else.
+
+    ``-p`` reaches every node in the process that declares the name, so no two of the four may
+    be given one name with two values; the display nodes stay their own processes.
+    """
+    apart = load(graph, **arguments, joint_states='true')
+    together = load(graph, **arguments, joint_states='true', composed='true')
+    loop = [n for n in apart.nodes if n.executable != 'joint_states']
+    assert len(loop) == 4 and [n.executable for n in together.nodes] == ['composed_graph', 'joint_states']
+    merged: dict[str, str] = {}
+    for node in loop:
+        for key, value in node.params:
+            assert merged.setdefault(key, value) == value, (key, node.executable)
+    composed = together.nodes[0]
+    assert dict(composed.params) == merged and composed.name is None  # four names, not one
+    assert composed.args == ('--plant', 'sim' if graph.startswith('sim') else 'hw')
+    assert composed.shutdown_on_exit

@@ -266,3 +266,28 @@ def test_states_missing_inside_a_window_are_counted() -> None:
     assert score.missing_states(t, float(ms)) == 80 + 2
     assert score.missing_states(np.arange(0, 100) * ms, float(ms)) == 0
     assert score.missing_states(np.array([5 * ms]), float(ms)) == 0
+
+
+def test_a_state_resent_with_its_stamp_is_one_sample(tmp_path: pathlib.Path) -> None:
+    """A lockstep plant_sim resends its state while unanswered: the window counts it once."""
+    ms = 10 ** 6
+    stamps = np.arange(1000, dtype=np.int64) * ms
+    x = np.column_stack([np.sin(stamps * 1e-9), np.zeros(1000), 0.1 * np.cos(stamps * 1e-9),
+                         np.zeros(1000)])
+    resent_at = (10, 400, 400, 999)  # the 400 ms state three times in all
+    q = {}
+    for name, extra in (('once', ()), ('resent', resent_at)):
+        order = np.sort(np.concatenate([np.arange(1000), np.array(extra, dtype=int)]))
+        raw = bagio.cdr.encode_furuta_states(stamps[order], x[order])
+        with SegmentedBagWriter(tmp_path / name) as w:
+            w.add_topic('/furuta/cycle', 'furuta_interfaces/msg/CycleMarker')
+            w.add_topic('/furuta/measured_state', 'furuta_interfaces/msg/FurutaState')
+            w.write('/furuta/cycle', 0, bagio.cycle_marker(START, 0, 'zero', 'none', 0, 1.0))
+            for stamp, msg in zip(stamps[order], raw, strict=True):
+                w.write('/furuta/measured_state', int(stamp), msg.tobytes())
+            w.write('/furuta/cycle', 1000 * ms, bagio.cycle_marker(END, 1000 * ms, 'zero', 'none', 0, 1.0))
+        problems: list[str] = []
+        (window,) = score.score_bag(tmp_path / name, problems=problems)
+        assert window.samples == 1000, (name, problems)
+        q[name] = window.Q
+    np.testing.assert_allclose(q['resent'], q['once'], rtol=1e-12)

@@ -44,6 +44,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from furuta_plant_sim.config import plant_of_params_file
 from furuta_plant_sim.model import FurutaParams
 from furuta_ros_support.references_by_stamp import ReferencesByStamp
 
@@ -82,7 +83,8 @@ def build_settings(v: dict) -> ControllerSettings:
     if len(v['Q_diag']) != 4 or len(v['observed']) != 4:
         raise ValueError(f"Q_diag = {list(v['Q_diag'])!r} / observed = {list(v['observed'])!r}: "
                          'need 4 entries each')
-    plant = FurutaParams(k_u=float(v['k_u']), u_max=float(v['u_max']))
+    drive_limits = {'k_u': float(v['k_u']), 'u_max': float(v['u_max'])}  # the file's where it has them
+    plant = plant_of_params_file(v.get('params_file', ''), drive_limits)
     lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
                    sample_time=float(v['sample_time']))
     drive = float(v.get('drive_gain', 1.0)), float(v.get('drive_lag_s', 0.0))

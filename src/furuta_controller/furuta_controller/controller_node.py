@@ -53,13 +53,13 @@ SPECS = [
     ParamSpec('arm_limit', 0.0, 'swing-up: arm travel limit ±arm_limit around the reference for '
               'a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad)', 0.0, 10.0),
     ParamSpec('stale_periods', 1000, 'periods an input may be missing before the fault', 1, 100000),
-    ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1)', 1e-6, 1e6),
-    ParamSpec('u_max', 10.0, 'voltage limit at the socket [V]', 0.0, 10.0),
+    ParamSpec('params_file', '', "plant_sim's parameters file: LQ, swing-up for it", read_only=True),
+    ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1; params_file may set it)', 1e-6, 1e6),
+    ParamSpec('u_max', 10.0, 'voltage limit at the socket [V] (params_file may set it)', 0.0, 10.0),
     REALTIME_PRIORITY,
 ]
 
-#: states received before the staleness watchdog arms, and its timer's interval [s] (a timer at the
-#: loop rate would compete with the states; inputs beside the measured state are judged at each)
+#: states before the staleness watchdog arms; its timer's interval [s] (one at the loop rate competes)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
 FRICTION_TOPIC = '/furuta/friction_estimate'  # watched when the law waits for it (same_stamp)
 ESTIMATED_TOPIC = '/furuta/estimated_state'  # watched when subscribed (some state observed)

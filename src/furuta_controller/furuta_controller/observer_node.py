@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 from rclpy.node import Node
 
+from furuta_plant_sim.config import plant_of_params_file
 from furuta_plant_sim.model import FurutaParams
 from furuta_ros_support.ros_newest_sample import NewestBefore, input_reader_node
 from furuta_ros_support.ros_plumbing import (
@@ -34,6 +35,8 @@ SPECS = [
     ParamSpec('roots_pendulum', [-1.0, -1.0], 'roots of s² + β1 s + β2 (Table C.2)'),
     ParamSpec('eps_arm', 1e-2, 'ε1 of the arm chain', 1e-6, 10.0),
     ParamSpec('eps_pendulum', 1e-2, 'ε2 of the pendulum chain', 1e-6, 10.0),
+    ParamSpec('params_file', '', "plant_sim's parameters file: the observer's model is its plant "
+              '(empty: Table C.2)', read_only=True),
     REALTIME_PRIORITY,
 ]
 
@@ -48,20 +51,22 @@ class ObserverSettings:
 
     sample_time: float
     H: tuple
+    plant: FurutaParams = dataclasses.field(default_factory=FurutaParams)
 
 
 def build_settings(v: dict) -> ObserverSettings:
-    """Gain matrix from the roots and ε; refusals name the parameter."""
+    """Gain matrix from the roots and ε, the model from ``params_file``; refusals name the parameter."""
     H = high_gain_matrix(tuple(v['roots_arm']), tuple(v['roots_pendulum']),
                          float(v['eps_arm']), float(v['eps_pendulum']))
-    return ObserverSettings(float(v['sample_time']), tuple(map(tuple, H)))
+    return ObserverSettings(float(v['sample_time']), tuple(map(tuple, H)),
+                            plant_of_params_file(v.get('params_file', '')))
 
 
 class ObserverNode(Node):
     """Thin adapter over HighGainObserver."""
 
-    def __init__(self) -> None:
-        super().__init__('observer')
+    def __init__(self, **node_options: object) -> None:
+        super().__init__('observer', **node_options)
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         load_kernels()  # numba's first call (0.12 s) before the first state, not on it
         self._observer: HighGainObserver | None = None
@@ -82,7 +87,7 @@ class ObserverNode(Node):
         # compared by identity, not element by element on every state
         if self._observer is None or s is not self._built_from:
             # (re)start from the measured angles, velocities unknown (zero)
-            self._observer = HighGainObserver(FurutaParams(), s.sample_time, np.array(s.H),
+            self._observer = HighGainObserver(s.plant, s.sample_time, np.array(s.H),
                                               x0=(phi, 0.0, theta, 0.0))
             self._built_from = s
         elif self._previous is not None:

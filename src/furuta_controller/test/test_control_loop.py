@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from furuta_controller.control_loop import StampedControlLoop, build_settings
+from furuta_controller.lq import design_lq
+from furuta_plant_sim.model import FurutaParams
 
 VALUES = {'kind': 'discrete', 'sample_time': 1e-3, 'Q_diag': [100.0, 1.0, 1 / 0.09, 0.25],
           'R': 5000.0, 'observed': [False, False, False, False], 'use_friction': True,
@@ -225,3 +227,28 @@ def test_latest_reference_sync_never_waits_for_a_late_reference() -> None:
     r1 = (0.1, 0.0, 0.0, 0.0)
     loop.on_reference(s, 1, r1)
     np.testing.assert_allclose(loop.on_state(s, 2, X, 'measured'), _torque_with_reference(s, r1))
+
+
+def test_the_law_is_designed_for_the_plant_of_params_file(tmp_path) -> None:
+    """params_file: LQ and swing-up for its plant: section; k_u, u_max the file's where it names them."""
+    path = tmp_path / 'plant.yaml'
+    path.write_text('plant: {J: 0.0021, m2: 0.0338, k_u: 141.08}\neffects: {pendulum_viscous: 1e-5}\n')
+    s = build_settings({**VALUES, 'params_file': str(path)})
+    plant = FurutaParams(J=0.0021, m2=0.0338, k_u=141.08, u_max=10.0)
+    assert s.plant == plant
+    np.testing.assert_allclose(s.lq.K, design_lq(plant, sample_time=1e-3, Q=np.diag(VALUES['Q_diag']),
+                                                 R=VALUES['R']).K)
+    table_c2 = build_settings(VALUES)
+    assert table_c2.plant == FurutaParams() and not np.allclose(s.lq.K, table_c2.lq.K, rtol=0.05)
+    assert build_settings({**VALUES, 'params_file': '', 'u_max': 6.0}).plant.u_max == 6.0
+
+
+@pytest.mark.parametrize('text, named', [(None, 'cannot read'), ('plant: {J: -1.0}\n', 'J'),
+                                         ('plant: {Jx: 1.0}\n', 'Jx'), ('[1, 2]\n', 'mapping')])
+def test_a_params_file_that_cannot_be_used_is_refused_naming_it(tmp_path, text, named) -> None:
+    """Missing, a refused value, an unknown key, not a mapping: the error names params_file and why."""
+    path = tmp_path / 'plant.yaml'
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(ValueError, match=f"params_file = '{path}'.*{named}"):
+        build_settings({**VALUES, 'params_file': str(path)})

@@ -41,8 +41,8 @@ from .ros_parameters import build_settings, parameter_specs
 class FrictionEstimatorNode(Node):
     """Thin adapter: messages in, ``FrictionEstimator.step`` per state, estimate out."""
 
-    def __init__(self) -> None:
-        super().__init__('friction_estimator')
+    def __init__(self, **node_options: object) -> None:
+        super().__init__('friction_estimator', **node_options)
         self.settings = ParameterSnapshot(self, parameter_specs(), build_settings)
         self._active = self.settings.current
         load_kernels(self._active.params)  # before the first message, not during it

@@ -122,8 +122,11 @@ class PacedPlant:
         """One line on the emulator's own timing and the command stream it saw."""
         return (f'{self.report_name}: {self.periods} periods; after the release {self.late_periods} '
                 f'started over a period late, longest lag {self.longest_lag_s * 1e3:.1f} ms, '
-                f'longest command gap {self.longest_command_gap_s * 1e3:.1f} ms, '
-                f'{self.watchdog_trips} watchdog trips')
+                f'{self.command_gap_text()}, {self.watchdog_trips} watchdog trips')
+
+    def command_gap_text(self) -> str:
+        """The longest gap between two commands after the release [wall clock]."""
+        return f'longest command gap {self.longest_command_gap_s * 1e3:.1f} ms'
 
     def run(self, seconds: float = math.inf) -> None:
         """Real-time loop at the device rate (sleeps to the next period)."""

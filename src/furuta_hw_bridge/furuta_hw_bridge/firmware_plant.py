@@ -20,8 +20,10 @@ holds it again; SIGUSR2 presses or releases the e-stop.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
+import select
 import signal
 import struct
 import subprocess
@@ -35,7 +37,8 @@ from .scaling import DeviceScaling
 
 FIRMWARE_ENV = 'FURUTA_FIRMWARE_HOST'
 _INPUTS = struct.Struct('<IiiB')  # t_us, arm counts, pendulum counts, e-stop
-_OUTPUT = struct.Struct('<fB')    # duty, enabled
+_OUTPUT = struct.Struct('<fBI')   # duty, enabled, command frames the firmware accepted so far
+ANSWER_TIMEOUT_S = 2.0  # the firmware answers a period in microseconds; a stalled machine in less
 
 
 class FirmwareError(RuntimeError):
@@ -61,6 +64,7 @@ class FirmwareProcess:
         # report; it ends when its input does, this process's death included
         self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, bufsize=0, start_new_session=True)
+        self.commands = 0  # command frames the firmware had accepted at the last period
         self.device = self.proc.stderr.readline().decode().strip()
         if not self.device.startswith('/dev/'):
             self.proc.kill()
@@ -72,14 +76,19 @@ class FirmwareProcess:
         """One device period at ``t_us``: the H-bridge's duty in [-1, 1] and whether it drives."""
         os.write(self.proc.stdin.fileno(), _INPUTS.pack(t_us & 0xFFFFFFFF, arm_counts, pendulum_counts,
                                                         int(estop)))
-        data = b''
+        data, out = b'', self.proc.stdout.fileno()
         while len(data) < _OUTPUT.size:
-            chunk = os.read(self.proc.stdout.fileno(), _OUTPUT.size - len(data))
+            if not select.select([out], [], [], ANSWER_TIMEOUT_S)[0]:
+                self.proc.kill()
+                raise FirmwareError(f'firmware answered {len(data)} of the {_OUTPUT.size} bytes of a period '
+                                    f'within {ANSWER_TIMEOUT_S:g} s: a build of another record layout? '
+                                    '`make setup` rebuilds it')
+            chunk = os.read(out, _OUTPUT.size - len(data))
             if not chunk:
                 raise FirmwareError(f'firmware exited with {self.proc.wait()}: '
                                     f'{self.proc.stderr.read().decode().strip()}')
             data += chunk
-        duty, enabled = _OUTPUT.unpack(data)
+        duty, enabled, self.commands = _OUTPUT.unpack(data)
         return duty, bool(enabled)
 
     def close(self) -> str:
@@ -108,6 +117,24 @@ class FirmwarePlant(PacedPlant):
         self.supply_v = firmware.config['supply_mv'] / 1e3
         self.estop = False
         self.duty, self.enabled = 0.0, False
+        self._commands_seen = 0
+        self.last_command_device_s = -math.inf  # on the device's clock, which its watchdog reads
+        self.longest_device_gap_s = 0.0
+        # gaps over half the watchdog, on the device clock: (when [s], how long [s]); the first few
+        self.long_gaps: list[tuple[float, float]] = []
+        self.long_gap_count = 0
+        self.estop_presses = 0
+        self._estop_seen, self._estop_released_s = False, -math.inf
+
+    def command_gap_text(self) -> str:
+        """The longest gap between commands, on the wall clock and on the device's (its watchdog's)."""
+        text = f'{super().command_gap_text()} (device clock {self.longest_device_gap_s * 1e3:.1f} ms)'
+        half = self.firmware.config['watchdog_ms'] / 2
+        if self.long_gap_count:
+            text += (f', {self.long_gap_count} over {half:g} ms (' + ', '.join(
+                f'{g * 1e3:.1f} ms at {t:.3f} s' for t, g in self.long_gaps) +
+                (', ...' if self.long_gap_count > len(self.long_gaps) else '') + ')')
+        return text + (f', e-stop pressed {self.estop_presses}x' if self.estop_presses else '')
 
     def torque(self) -> float:
         """The DC motor's torque at the firmware's output; none while the output is disabled."""
@@ -122,9 +149,26 @@ class FirmwarePlant(PacedPlant):
         # the device's clock is this loop's period grid: one record, one firmware period
         t_us = int(round(self.periods * self.period * 1e6))
         self.duty, self.enabled = self.firmware.period(t_us, arm, pendulum, self.estop)
-        if self.enabled:
+        device_s = t_us * 1e-6
+        if self.firmware.commands != self._commands_seen:  # a new command came in this period
+            self._commands_seen = self.firmware.commands
+            gap = device_s - self.last_command_device_s
+            if self.released:
+                self.longest_device_gap_s = max(self.longest_device_gap_s, gap)
+                if gap > self.firmware.config['watchdog_ms'] * 0.5e-3:
+                    self.long_gap_count += 1
+                    if len(self.long_gaps) < 5:
+                        self.long_gaps.append((device_s, gap))
+            self.last_command_device_s = device_s
             self.count_command(now)
-        self.note_output(not self.enabled, now - self.last_command)
+        if self.estop != self._estop_seen:
+            self.estop_presses += self.estop
+            if not self.estop:  # released: the firmware drives again only from a new command
+                self._estop_released_s = device_s
+        self._estop_seen = self.estop
+        # a trip is the watchdog's: the output the e-stop (or the release after it) zeroes is not
+        zeroed = not self.enabled and not self.estop and self.last_command_device_s > self._estop_released_s
+        self.note_output(zeroed, device_s - self.last_command_device_s)
         if self.released:
             self.plant.advance(self.torque(), self.period)
 
@@ -163,8 +207,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'firmware_sim: {report.message()}', file=sys.stderr)
     plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
                           on_release=lambda: print('released', flush=True),
-                          on_trip=lambda _: print('output disabled by the firmware (its watchdog or '
-                                                  'the e-stop)', flush=True))
+                          on_trip=lambda s: print('output disabled by the firmware (its watchdog or '
+                                                  f'the e-stop), {s * 1e3:.1f} ms on its clock after '
+                                                  'the last command', flush=True))
     signal.signal(signal.SIGUSR1, lambda *_: setattr(plant, 'reset_requested', True))
     signal.signal(signal.SIGUSR2, lambda *_: setattr(plant, 'estop', not plant.estop))
     signal.signal(signal.SIGTERM, _stop)

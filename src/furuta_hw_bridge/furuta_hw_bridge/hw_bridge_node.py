@@ -43,8 +43,8 @@ from .ros_parameters import SPECS
 class HwBridgeNode(Node):
     """Thin adapter: serial frames <-> contract topics, over BridgeCore."""
 
-    def __init__(self) -> None:
-        super().__init__('hw_bridge')
+    def __init__(self, **node_options: object) -> None:
+        super().__init__('hw_bridge', **node_options)
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         values = self.settings.values
         # reads block for at most 10 ms, so the reader thread sleeps until bytes arrive

@@ -22,7 +22,7 @@ import pytest
 
 from furuta_hw_bridge.bridge import BridgeCore, build_settings
 from furuta_hw_bridge.emulator import encoder_counts
-from furuta_hw_bridge.firmware_plant import FIRMWARE_ENV, FirmwareError, FirmwareProcess
+from furuta_hw_bridge.firmware_plant import FIRMWARE_ENV, FirmwareError, FirmwarePlant, FirmwareProcess
 from furuta_hw_bridge.frames import (
     FLAG_ESTOP,
     FLAG_WATCHDOG,
@@ -390,3 +390,49 @@ def test_frame_tool_board_brings_up_the_native_firmware(firmware: str, tmp_path:
     assert result.phi_end_rad > 0.05 and result.theta_min_rad < np.pi - 0.01, result
     assert result.watchdog_after_s is not None and 0.0 < result.watchdog_after_s < 0.5, result
     assert not result.estop_seen
+
+
+def test_firmware_sim_tells_command_gaps_on_the_device_clock_and_the_estop_from_a_trip(
+        firmware: str, tmp_path: pathlib.Path) -> None:
+    """The plant behind the firmware counts commands, not periods the output drove.
+
+    1 kHz, watchdog 20 ms: after the release, a 16 ms gap is reported (over half the watchdog),
+    the e-stop (pressed, released, a command) is not a watchdog trip, a 25 ms silence is one.
+    """
+    fw = FirmwareProcess(firmware, rate_hz=1000, watchdog_ms=20, link=str(tmp_path / 'tty'))
+    plant = FirmwarePlant(fw, release_after=2)
+    fd = os.open(fw.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    tty.setraw(fd)
+
+    def periods(n: int, command: bool = False) -> None:
+        for _ in range(n):
+            if command:
+                os.write(fd, VoltageCommandFrame(plant.periods % 65536, 1000).encode())
+                time.sleep(0.002)  # through the kernel's work queue before the period
+            plant.step(time.monotonic())
+            plant.periods += 1
+            try:
+                os.read(fd, 4096)  # the board's frames, not looked at here
+            except BlockingIOError:
+                pass
+    try:
+        periods(5, command=True)
+        assert plant.released and plant.longest_device_gap_s == pytest.approx(1e-3)
+        periods(15)
+        periods(1, command=True)  # 16 periods after the last
+        plant.estop = True
+        periods(3)
+        plant.estop = False
+        periods(2)
+        periods(3, command=True)
+        assert plant.watchdog_trips == 0 and plant.estop_presses == 1
+        periods(25)
+        assert plant.watchdog_trips == 1
+        report = plant.timing_report()
+    finally:
+        os.close(fd)
+        fw.close()
+    assert plant.long_gaps[0][1] == pytest.approx(16e-3) and plant.long_gap_count == 1, plant.long_gaps
+    assert 'longest command gap' in report and '(device clock 16.0 ms)' in report, report
+    assert '1 over 10 ms (16.0 ms at' in report and 'e-stop pressed 1x' in report, report
+    assert report.endswith('1 watchdog trips'), report

@@ -33,7 +33,7 @@ from .arm import load_kernels as load_arm_kernels
 from .model import FurutaParams
 from .plant import FurutaPlant, PlantEffects
 from .plant import load_kernels as load_plant_kernels
-from .timing import LatencyHistogram
+from .timing import LatencyHistogram, MissedShareWatch
 
 
 def build_settings(v: dict) -> dict:
@@ -82,6 +82,18 @@ class GraphPlant:
         self._watchdog_periods: int | None = None
         self._reset_ns = -1  # stamp of the last state before the last reset
         self._started = time.monotonic()
+        # lockstep never misses a period: nothing to watch there
+        self._rate_hz = s['rate_hz']
+        self._missed_watch = None if self.lockstep else MissedShareWatch(s['missed_share_tolerance'])
+
+    def missed_share_warnings(self, now_s: float) -> tuple[list[str], bool]:
+        """The warning while the missed share of the last seconds exceeds the tolerance.
+
+        Real time only; the flag is True the first time there is one (the log says it once).
+        """
+        if self._missed_watch is None:
+            return [], False
+        return self._missed_watch.check(now_s, self.periods, self.missed, self._rate_hz)
 
     @property
     def loop_closed(self) -> bool:

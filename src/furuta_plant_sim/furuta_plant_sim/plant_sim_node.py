@@ -6,14 +6,12 @@ Subscribes /furuta/arm_torque; clamps it to ±u_max/k_u and holds it over the pe
 older than ``watchdog_periods`` periods is replaced by zero); publishes /furuta/measured_state and
 /furuta/applied_torque. Clock modes:
 
-* ``realtime``: a timer at ``rate_hz`` (default 1 kHz) sets the graph rate; each tick applies the
-  latest command, advances the plant by one period (sub-stepped inside) and publishes the new
-  state stamped with the node clock. Until the first command arrives the plant holds its initial
-  state and republishes it, so the pendulum does not fall while the graph discovers itself. A
-  period whose command had not arrived by the next tick is counted missed; the state->command
-  latency is measured per stamp, and the tick interval (the timer's own jitter: a late tick
-  followed by an early one misses even a prompt command) is recorded too. A command older than
-  ``watchdog_periods`` is zeroed and reported as an error on /furuta/status at once.
+* ``realtime``: a timer at ``rate_hz`` (default 1 kHz) applies the latest command, advances the
+  plant one period and publishes the new state; until the first command it republishes the
+  initial state (the pendulum does not fall while the graph discovers itself). A period whose
+  command had not come by the next tick is missed; latency and tick interval are measured. A
+  command older than ``watchdog_periods`` is zeroed (an error on /furuta/status); a missed share
+  over the last 5 s above ``missed_share_tolerance`` is a warning naming the remedies.
 * ``lockstep``: publishes /clock and advances one period only once the command carrying the
   current state's stamp has arrived; the other nodes run with use_sim_time.
 
@@ -24,6 +22,8 @@ p50/p99, tick interval p1/p99, steps per second) go to /furuta/status.
 """
 
 from __future__ import annotations
+
+import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -56,6 +56,9 @@ SPECS = [
     ParamSpec('watchdog_periods', 50, 'periods a command is held before the plant zeroes it',
               1, 100000),
     ParamSpec('quantization', 0.0, 'angle resolution of φ and θ [rad], 0 = off', 0.0, 1.0),
+    ParamSpec('missed_share_tolerance', 0.10, 'real time: the share of missed periods over the last '
+              '5 s above which the status warns (and the log, once) that the loop does not keep its '
+              'rate', 0.001, 1.0, read_only=True),
     ParamSpec('pendulum', 'attached', 'attached: the Furuta pendulum; detached: the arm alone '
               '(identification, section 4.1), θ reported as 0', choices=('attached', 'detached')),
     REALTIME_PRIORITY,
@@ -65,8 +68,8 @@ SPECS = [
 class PlantSimNode(Node):
     """Thin adapter over GraphPlant: commands in, states, applied torques and /clock out."""
 
-    def __init__(self) -> None:
-        super().__init__('plant_sim')
+    def __init__(self, **node_options: object) -> None:
+        super().__init__('plant_sim', **node_options)
         self.settings = ParameterSnapshot(self, SPECS, build_settings)
         s = self.settings.current
         self.core = GraphPlant(s)
@@ -124,14 +127,13 @@ class PlantSimNode(Node):
             # at once, not at the next 1 Hz status; after the state, whose period it counts
             self._publish_status()
 
-    def statistics(self) -> dict[str, float]:
-        """Missed-period share, latency percentiles [ms], steps per second."""
-        return self.core.statistics()
-
     def _publish_status(self) -> None:
-        values = {**self.statistics(), 'theta': self.plant.state[2]}
+        values = {**self.core.statistics(), 'theta': self.plant.state[2]}
+        warnings, first = self.core.missed_share_warnings(time.monotonic())
+        if first:
+            self.get_logger().warning(warnings[0])
         self._status.publish(self.core.faults(), {k: status_text(v) for k, v in values.items()},
-                             ok_message='running')
+                             ok_message='running', warnings=warnings)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         x0 = tuple(self.settings.current['initial_state'])

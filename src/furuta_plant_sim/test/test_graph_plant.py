@@ -11,7 +11,7 @@ from furuta_plant_sim.graph_plant import GraphPlant, build_settings
 
 VALUES = {'rate_hz': 1000.0, 'clock_mode': 'lockstep', 'initial_state': [0.0, 0.0, 0.1, 0.0],
           'params_file': '', 'watchdog_periods': 3, 'quantization': 0.0, 'pendulum': 'attached',
-          'realtime_priority': 0}
+          'realtime_priority': 0, 'missed_share_tolerance': 0.10}
 
 
 def test_a_stale_or_non_finite_command_is_zeroed_and_a_large_one_clamped() -> None:
@@ -122,3 +122,17 @@ def test_a_command_in_flight_at_a_reset_is_ignored() -> None:
     core.state_ns = 6_000_000  # the reset state, stamped anew
     assert not core.on_command(5_000_000, -0.9) and not core.loop_closed and core.stale_commands == 1
     assert core.on_command(6_000_000, 0.01) and core.loop_closed and core.command == (0.01, 6_000_000)
+
+
+def test_real_time_warns_while_the_missed_share_exceeds_the_tolerance_and_lockstep_never() -> None:
+    """The warning names the rate and the remedies; it is 'first' once (to be logged once)."""
+    core = GraphPlant(build_settings({**VALUES, 'clock_mode': 'realtime'}))
+    assert core.missed_share_warnings(0.0) == ([], False)
+    core.periods, core.missed = 5000, 1000  # 20 % of the last 5 s
+    warnings, first = core.missed_share_warnings(5.0)
+    assert first and len(warnings) == 1 and '1000 Hz' in warnings[0] and 'composed:=true' in warnings[0]
+    core.periods, core.missed = 6000, 1200
+    assert core.missed_share_warnings(6.0) == (warnings, False)
+    lockstep = GraphPlant(build_settings(VALUES))
+    lockstep.periods, lockstep.missed = 5000, 1000
+    assert lockstep.missed_share_warnings(5.0) == ([], False)

@@ -326,11 +326,16 @@ class StatusPublisher:
         self._pub = node.create_publisher(DiagnosticArray, '/furuta/status', 10)
         self.name, self.hardware_id = name, hardware_id
 
-    def publish(self, faults: Sequence[str], values: dict[str, str], ok_message: str = 'ok') -> None:
-        """ERROR with the faults joined as the message, or OK; ``values`` as key/value pairs."""
-        status = DiagnosticStatus(name=self.name, hardware_id=self.hardware_id,
-                                  level=DiagnosticStatus.ERROR if faults else DiagnosticStatus.OK,
-                                  message='; '.join(faults) or ok_message)
+    def publish(self, faults: Sequence[str], values: dict[str, str], ok_message: str = 'ok',
+                warnings: Sequence[str] = ()) -> None:
+        """ERROR with the faults joined as the message, else WARN with the warnings, else OK.
+
+        ``values`` go as key/value pairs.
+        """
+        level = (DiagnosticStatus.ERROR if faults else
+                 DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK)
+        status = DiagnosticStatus(name=self.name, hardware_id=self.hardware_id, level=level,
+                                  message='; '.join(faults or warnings) or ok_message)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._node.get_clock().now().to_msg()

@@ -143,6 +143,10 @@ def score_bag(path: str | pathlib.Path, *, state_topic: str = STATE_TOPIC,
         problems.append(f'{where}: no {state_topic} messages: nothing to score')
         return []
     t, x = furuta_states(bag.topics[state_topic])
+    # a lockstep plant_sim resends the state it holds while the graph does not answer it: the
+    # same stamp again is that one sample once more, not a new one
+    resent = np.concatenate(([False], np.diff(t) == 0))
+    t, x = t[~resent], x[~resent]
     if REFERENCE_TOPIC in bag.topics and bag.topics[REFERENCE_TOPIC].count:
         t_ref, x_ref = furuta_states(bag.topics[REFERENCE_TOPIC])
     else:

@@ -15,7 +15,7 @@ import time
 
 import yaml
 
-from furuta_bench.sim.scenario import Scenario, load_scenario
+from furuta_bench.sim.scenario import Scenario, load_scenario, with_plant_file
 from furuta_controller.references import CYCLES
 from furuta_friction.config import ConfigError
 from furuta_friction.estimators import MODEL_NAMES
@@ -24,6 +24,9 @@ from furuta_friction.estimators import MODEL_NAMES
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``furuta sim``."""
     parser.add_argument('scenario', nargs='?', help='scenario YAML (default: the thesis setup)')
+    parser.add_argument('--plant', metavar='PLANT.yaml',
+                        help="a plant_sim parameters file (furuta identify --plant-out): its plant:, "
+                        'plant_friction: and effects: replace the scenario\'s; the LQ is designed for it')
     parser.add_argument('--friction', choices=MODEL_NAMES, metavar='MODEL',
                         help=f'friction estimator model: {", ".join(MODEL_NAMES)}')
     parser.add_argument('--cycle', choices=CYCLES, help='reference cycle')
@@ -57,6 +60,8 @@ def _numbers(value: object) -> object:
 def build_scenario(args: argparse.Namespace) -> Scenario:
     """Scenario from the file (or defaults) with the command-line overrides applied."""
     scenario = load_scenario(args.scenario) if args.scenario else Scenario()
+    if args.plant:
+        scenario = with_plant_file(scenario, args.plant)
     changes: dict[str, object] = {}
     if args.friction:
         changes['estimator.model'] = args.friction

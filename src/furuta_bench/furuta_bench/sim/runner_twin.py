@@ -90,10 +90,12 @@ def state_before(states: tuple[np.ndarray, np.ndarray], t_s: float,
 
 
 def twin_scores(windows: list[WindowScore], out: str | pathlib.Path, *, settle_s: float,
-                sample_time: float = 1e-3) -> list[WindowScore]:
+                sample_time: float = 1e-3, base: Scenario | None = None) -> list[WindowScore]:
     """Run each window's twin, record it as a bag under ``out``, score the bag; in ``windows``' order.
 
-    The windows are one graph bag's (``score_bag``); the first is the earliest.
+    The windows are one graph bag's (``score_bag``); the first is the earliest. ``base``: the
+    scenario the twins start from (default ``Scenario()``; a graph given a ``params_file`` has
+    its plant, plant friction and effects).
     """
     out = pathlib.Path(out)
     first_start = min(w.start_s for w in windows)
@@ -103,7 +105,7 @@ def twin_scores(windows: list[WindowScore], out: str | pathlib.Path, *, settle_s
         first = w.start_s == first_start
         if not first and w.bag not in states:
             states[w.bag] = furuta_states(read_bag(w.bag, topics=[STATE_TOPIC]).topics[STATE_TOPIC])
-        scenario = twin_scenario(w, first=first, settle_s=settle_s, sample_time=sample_time,
+        scenario = twin_scenario(w, first=first, settle_s=settle_s, sample_time=sample_time, base=base,
                                  settle_state=None if first else
                                  state_before(states[w.bag], w.start_s - settle_s, w.bag))
         bag = write_tape(simulate(scenario=scenario), out / f'{i:02d}_{w.cycle}_{w.scheme}_r{w.repeat}',

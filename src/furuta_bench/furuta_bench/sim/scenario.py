@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from furuta_controller.references import CYCLES, Reference
-from furuta_friction.config import ConfigError
+from furuta_friction.config import ConfigError, read_yaml_section
 from furuta_friction.estimators import MODEL_NAMES, model_code
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams
@@ -380,6 +380,29 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
     except yaml.YAMLError as exc:
         raise ConfigError(f'{path}: not valid YAML: {exc}') from exc
     return scenario_from_mapping(doc)
+
+
+#: the sections of a plant_sim parameters file the runner simulates (a rig file's rig_drive: is not)
+PLANT_FILE_SECTIONS = {'plant': FurutaParams, 'plant_friction': FrictionParams, 'effects': PlantEffects}
+
+
+def with_plant_file(scenario: Scenario, path: str | pathlib.Path) -> Scenario:
+    """``scenario`` on the plant of a plant_sim parameters file (``furuta identify --plant-out``).
+
+    Its ``plant:``, ``plant_friction:`` and ``effects:`` sections replace the scenario's, read as
+    plant_sim reads them (what a section leaves out, or a section left out: Table C.2, no
+    effects); the LQ is designed for that plant, as the controller node given the same
+    ``params_file``. Errors name the file, and the field where one is refused.
+    """
+    changes = {}
+    for section, kind in PLANT_FILE_SECTIONS.items():
+        try:
+            changes[section] = kind.from_mapping(read_yaml_section(path, section))
+        except ConfigError:
+            raise  # names the file already
+        except ValueError as exc:
+            raise ConfigError(f'{path}: {section}: {exc}') from exc
+    return dataclasses.replace(scenario, **changes)
 
 
 def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:

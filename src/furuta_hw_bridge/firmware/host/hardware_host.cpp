@@ -85,10 +85,11 @@ bool HostHardware::read_inputs() {
   return true;
 }
 
-bool HostHardware::write_output() {
-  uint8_t record[5];
+bool HostHardware::write_output(uint32_t commands) {
+  uint8_t record[9];
   memcpy(record, &duty_, 4);  // IEEE float, little endian on every host this builds on
   record[4] = enabled_ ? 1 : 0;
+  for (int i = 0; i < 4; ++i) record[5 + i] = static_cast<uint8_t>(commands >> (8 * i));
   return write_exactly(STDOUT_FILENO, record, sizeof record);
 }
 

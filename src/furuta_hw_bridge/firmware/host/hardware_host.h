@@ -4,7 +4,9 @@
 // record per device period, and the H-bridge output goes back to it over stdout.
 //
 //   stdin, 13 bytes per period:  uint32 t_us, int32 arm_counts, int32 pendulum_counts, uint8 estop
-//   stdout, 5 bytes per period:  float32 duty, uint8 enabled   (little endian, as on x86 and ARM)
+//   stdout, 9 bytes per period:  float32 duty, uint8 enabled, uint32 commands (the command frames
+//                                accepted so far: the plant tells a new command from a held one)
+//   (little endian, as on x86 and ARM)
 #pragma once
 
 #include <stddef.h>
@@ -30,8 +32,8 @@ class HostHardware final : public HardwareLayer {
 
   // Blocks for the plant's next record; false at the end of its stream.
   bool read_inputs();
-  // The output of this period back to the plant; false when it is gone.
-  bool write_output();
+  // The output of this period and the device's command count back to the plant; false when it is gone.
+  bool write_output(uint32_t commands);
 
   uint32_t micros_now() override { return inputs_.t_us; }
   int32_t arm_counts() override { return inputs_.arm_counts; }

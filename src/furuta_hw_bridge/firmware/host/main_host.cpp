@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
   furuta::Device device(hw, config);
   do {
     device.poll();
-    if (!hw.write_output()) break;
+    if (!hw.write_output(device.commands())) break;
   } while (hw.read_inputs());
   fprintf(stderr, "furuta_firmware_host: %lu periods, %lu late, %lu commands, %lu bad crc\n",
           static_cast<unsigned long>(device.periods()), static_cast<unsigned long>(device.late_periods()),
