@@ -3,8 +3,8 @@
 :func:`format_report` prints one search (furuta_bench.analysis.residual.find_effects). For the Furuta
 plant in closed loop (furuta_bench.analysis.weakform) one verdict heads each form; the rows (arm,
 pendulum) follow with their searches. The plots show each row's held-out weak-form residual
-before and after the effects added, against time, φ, φ̇, θ, θ̇ (window means) and frequency,
-so structure that no effect explains can be seen.
+before and after the effects added, against time, φ, φ̇, θ, θ̇, the command u and sgn(u) (window
+means) and frequency, so structure that no effect explains can be seen.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ import json
 import pathlib
 
 import numpy as np
+
+from furuta_bench.analysis import weakform as wf
 
 
 def format_param(p: float | tuple | None) -> str:
@@ -70,6 +72,8 @@ def format_furuta(report: dict) -> str:
     for row, rep in report['rows'].items():
         lines.append(f'{row} row (weak form, held-out RMS of ψ-weighted torques):')
         lines += ['  ' + line for line in format_report(rep).splitlines()]
+        lines += [f'  refused {r["effect"]}: {r["reason"]}; searched again without it'
+                  for r in rep.get('refused', [])]
         for s in rep['structure']:
             what = f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f})' if 'r2' in s else \
                 f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median'
@@ -87,22 +91,23 @@ def plot_furuta(report: dict, out_dir: str) -> list[str]:
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = report['rows']
-    fig, ax = plt.subplots(len(rows), 6, figsize=(22, 4 * len(rows)), squeeze=False)
+    columns = 2 + len(wf.STRUCTURE_AXES)  # time, each axis, frequency
+    fig, ax = plt.subplots(len(rows), columns, figsize=(3.7 * columns, 4 * len(rows)), squeeze=False)
     for i, (row, rep) in enumerate(rows.items()):
         segs = rep['segments']
         axes = {'t [s]': np.concatenate([s.t for s in segs]) - segs[0].t[0]}
-        for label, key in (('φ [rad]', 'phi'), ('φ̇ [rad/s]', 'vel'), ('θ [rad]', 'theta'),
-                           ('θ̇ [rad/s]', 'theta_dot')):
-            axes[label] = np.concatenate([s.project(s.signals[key]).ravel() for s in segs])
+        for name, x in wf.structure_axes(segs).items():
+            unit = wf.STRUCTURE_AXES[name][1]
+            axes[f'{name} [{unit}]' if unit else name] = x
         stride = float(np.median(np.diff(segs[0].t)))
         for r, name in ((rep['residual_before'], 'before'), (rep['residual_after'], 'after')):
             for j, x in enumerate(axes.values()):
                 ax[i, j].plot(x, r * 1e3, '.', ms=2, label=name)
             f, p = sps.welch(r, fs=1 / stride, nperseg=min(len(r), 256))
-            ax[i, 5].loglog(f[1:], p[1:], label=name)
+            ax[i, columns - 1].loglog(f[1:], p[1:], label=name)
         for j, label in enumerate([*axes, 'f [Hz]']):
             ax[i, j].set_xlabel(label)
-            ax[i, j].set_ylabel(f'{row} residual [mNm]' if j < 5 else 'PSD [Nm²/Hz]')
+            ax[i, j].set_ylabel(f'{row} residual [mNm]' if j < columns - 1 else 'PSD [Nm²/Hz]')
             ax[i, j].legend(markerscale=5, fontsize=8)
         ax[i, 0].set_title(f'{row} row: RMS {1e3 * rep["validation_rms_before"]:.3g} -> '
                            f'{1e3 * rep["validation_rms_after"]:.3g} mNm', fontsize=10)

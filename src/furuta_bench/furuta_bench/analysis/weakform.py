@@ -39,6 +39,7 @@ from scipy import signal, sparse
 
 from furuta_bench.analysis import residual as rs
 from furuta_bench.analysis.dataio import DataError, Run
+from furuta_bench.analysis.effect_checks import refusal, resolvable_harmonics
 from furuta_friction import lugre
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams, PlantParameterError
@@ -323,6 +324,12 @@ def _level_columns(signals: dict) -> np.ndarray:
     return np.column_stack([pos, -neg, vc * pos, vc * neg])
 
 
+def _harmonic_grid(classic):
+    """A harmonic family's grid, on the Furuta rows only the harmonics the runs resolve."""
+    return lambda segs: resolvable_harmonics(segs, classic(segs)) if segs[0].kind in ROW_KINDS \
+        else classic(segs)
+
+
 def _by_row(classic, weak_rows):
     """A physical-parameter map that uses ``weak_rows`` on the Furuta rows, ``classic`` elsewhere."""
     return lambda c, p, m: weak_rows(c, p, m) if m.get('row') in ROW_KINDS else classic(c, p, m)
@@ -338,9 +345,11 @@ def _register_weak_forms() -> None:
         'constant_offset': dict(weak=lambda s, p: (('offset',), np.ones((len(s.signals['t']), 1)))),
         'position_spring': dict(weak=lambda s, p: (('k', 'k_phi0'), np.column_stack(
             [s.signals['phi'], np.ones(len(s.signals['t']))]))),
-        'torque_ripple': dict(weak=lambda s, p: _weak_harmonic(s, p, None, ('ripple_cos', 'ripple_sin'))),
+        'torque_ripple': dict(weak=lambda s, p: _weak_harmonic(s, p, None, ('ripple_cos', 'ripple_sin')),
+                              grid=_harmonic_grid(rs.REGISTRY['torque_ripple'].grid)),
         'position_friction': dict(weak=lambda s, p: _weak_harmonic(
-            s, p, _shape(s), ('posfric_cos', 'posfric_sin'))),
+            s, p, _shape(s), ('posfric_cos', 'posfric_sin')),
+            grid=_harmonic_grid(rs.REGISTRY['position_friction'].grid)),
         'friction_drift': dict(weak=lambda s, p: (('drift',), (s.signals['t'] * _shape(s))[:, None])),
         'motor_gain_error': dict(weak=lambda s, p: (('gain',), s.signals['u'][:, None]),
                                  input_based=True),
@@ -439,18 +448,37 @@ def _set_fitted_friction_shape(fit_arm: list[WeakSegment], segs: list[WeakSegmen
     return {'F_c_pos': fc_p, 'F_c_neg': fc_n}
 
 
-def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 10) -> list[dict]:
-    """Where a held-out residual still depends on the state or on frequency.
+#: what a held-out residual is tested against: the states, and the command, where a drive's
+#: nonlinearity (a dead band, a saturation) shows; name -> (signal, unit, input-based)
+STRUCTURE_AXES = {'φ': ('phi', 'rad', False), 'φ̇': ('vel', 'rad/s', False),
+                  'θ': ('theta', 'rad', False), 'θ̇': ('theta_dot', 'rad/s', False),
+                  'u': ('u', 'Nm', True), 'sgn(u)': ('u', '', True)}
 
-    Against each of φ, φ̇, θ, θ̇ (window means): the share of the residual's variance explained by
-    its means over ``bins`` quantile bins (R²), flagged where it exceeds both 0.05 and four times
-    what independent noise would give, ``(bins − 1) / n_eff`` with n_eff the windows over the
-    residual's correlation length. Against frequency: the strongest peak of its spectrum,
-    flagged where it stands 30 times above the median level.
+
+def structure_axes(segs: list[WeakSegment]) -> dict[str, np.ndarray]:
+    """Each axis of :data:`STRUCTURE_AXES` as the windows' means, in the residual's order."""
+    out = {}
+    for name, (key, _, input_based) in STRUCTURE_AXES.items():
+        x = [s.signals[key] for s in segs]
+        if name == 'sgn(u)':
+            x = [np.sign(v) for v in x]
+        out[name] = np.concatenate([s.project(v, input_based=input_based).ravel()
+                                    for s, v in zip(segs, x, strict=True)])
+    return out
+
+
+def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 10) -> list[dict]:
+    """Where a held-out residual still depends on the state, the command or frequency.
+
+    Against each of φ, φ̇, θ, θ̇, u and sgn(u) (window means, :func:`structure_axes`): the share
+    of the residual's variance explained by its means over ``bins`` quantile bins (R²), flagged
+    where it exceeds both 0.05 and four times what independent noise would give,
+    ``(bins − 1) / n_eff`` with n_eff the windows over the residual's correlation length.
+    Against frequency: the strongest peak of its spectrum, flagged where it stands 30 times
+    above the median level.
     """
     n_eff = max(len(r) / rs.correlation_length(r), 1.0)
-    means = {name: np.concatenate([s.project(s.signals[key]).ravel() for s in segs])
-             for name, key in (('φ', 'phi'), ('φ̇', 'vel'), ('θ', 'theta'), ('θ̇', 'theta_dot'))}
+    means = structure_axes(segs)
     out = []
     var = float(np.var(r))
     for name, x in means.items():
@@ -493,12 +521,17 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
                                pendulum_half_width_s=pendulum_half_width_s)
     reports = {}
     for kind, (fit, val) in rows.items():
-        rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects, only=only)
-        refused = [e['effect'] for e in rep['added'] if _non_physical(e, friction)]
-        if refused:  # search again without them: what they took belongs to another family
-            rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects,
-                                  only=[n for n in (only or rs.REGISTRY) if n not in refused])
-        rep['refused_non_physical'] = refused
+        refused: list[dict] = []
+        names = list(only or rs.REGISTRY)
+        while True:  # search again without what was refused: it belongs to another family
+            rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects, only=names)
+            new = [{'effect': e['effect'], 'reason': why} for e in rep['added']
+                   if (why := refusal(e, fit, rep['added'], friction or TABLE_C2_FRICTION))]
+            if not new:
+                break
+            refused += new
+            names = [n for n in names if n not in {r['effect'] for r in new}]
+        rep['refused'] = refused
         rep['structure'] = remaining_structure(val, rep['residual_after'])
         rep['segments'] = val  # the held-out windows, for the plots (not in the JSON)
         reports[ROW_NAMES[kind]] = rep
@@ -507,18 +540,6 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
                    key=lambda e: -e['reduction'])
     return {'kind': 'furuta', 'unit': 'Nm', 'rows': reports, 'added': added,
             'base_friction': fitted, 'verdict': furuta_verdict(reports)}
-
-
-def _non_physical(effect: dict, friction: FrictionParams | None) -> bool:
-    """An effect sized as no plant is: viscous friction that leaves the total below zero.
-
-    In closed loop the command carries −K φ̇, so a gain error and a viscous term trade off; a
-    negative viscous friction beside a gain error is that trade, not a finding.
-    """
-    if effect['effect'] != 'viscous_friction':
-        return False
-    f = friction or TABLE_C2_FRICTION
-    return min(f.F_v_pos, f.F_v_neg) + effect['physical']['viscous_nm_s_per_rad'] < 0.0
 
 
 def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: FurutaParams,

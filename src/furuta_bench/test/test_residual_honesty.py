@@ -1,0 +1,140 @@
+"""What the residual search may claim: local effects inside the data, resolved harmonics, sizes over errors.
+
+Runs of furuta_bench.sim.closedloop_runs (Table C.2 plant balanced by LQ, 2π/4096 encoders, a 60 s
+chirp to fit on and a 20 s step run to validate on), recorded at 1 kHz (decimate 10) or 500 Hz
+(decimate 20). The checks are furuta_bench.analysis.effect_checks'.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from furuta_bench.analysis import residual as rs
+from furuta_bench.analysis import weakform as wf
+from furuta_bench.analysis.effect_checks import (
+    LOCAL_WIDTH_SHARE,
+    MIN_SIZE_IN_STD,
+    covered_span,
+    refusal,
+    resolvable_harmonics,
+    size_in_std,
+)
+from furuta_bench.analysis.residual_report import format_furuta, furuta_json
+from furuta_bench.sim.closedloop_runs import pair_scenarios, tape_run
+from furuta_bench.sim.lockstep import simulate
+from furuta_friction.params import FrictionParams
+from furuta_plant_sim.model import FurutaParams
+
+PLANT, FRICTION = FurutaParams(), FrictionParams()
+
+
+def pair(*, decimate: int = 10, seed: int = 0, changes: dict | None = None):
+    """The fit and validation runs, with scenario ``changes`` (dotted fields) in both."""
+    return tuple(tape_run(simulate(scenario=sc.with_changes(**(changes or {}))), decimate=decimate,
+                          source=name)
+                 for sc, name in zip(pair_scenarios(None, seed=seed), ('fit', 'validation'), strict=True))
+
+
+def scaled_levels(k: float) -> dict:
+    """The plant's arm Coulomb and stiction levels k times the model's (Table C.2)."""
+    return {f'plant_friction.{n}': k * getattr(FRICTION, n)
+            for n in ('F_c_pos', 'F_c_neg', 'F_s_pos', 'F_s_neg')}
+
+
+@pytest.mark.parametrize('k', [0.7, 1.3])
+def test_a_friction_level_off_the_models_is_found_as_friction_level(k: float) -> None:
+    """Coulomb and stiction k× the model's: friction_level, ΔF_c± within 10 % of (k − 1) F_c±.
+
+    Before the span check ×1.3 came out as a friction_bump centred −143 rad wide 408 rad (the
+    arm covers ±1.2 rad) and ×0.7 as a 1-per-revolution position_friction, of which the runs
+    cover under half a period: both stand-ins for a level.
+    """
+    fit, val = pair(changes=scaled_levels(k))
+    report = wf.find_furuta([fit], [val], plant=PLANT)
+    arm = report['rows']['arm']
+    assert [e['effect'] for e in arm['added']] == ['friction_level'], report['verdict']
+    phys = arm['added'][0]['physical']
+    np.testing.assert_allclose([phys['dF_c_pos'], phys['dF_c_neg']],
+                               [(k - 1) * FRICTION.F_c_pos, (k - 1) * FRICTION.F_c_neg], rtol=0.10)
+    assert all(r['effect'] != 'friction_level' for r in arm['refused'])
+    assert 'no structure left' in report['verdict'] or 'structure remains' in report['verdict']
+
+
+def test_a_spot_off_the_span_or_wider_than_its_share_is_refused_with_the_reason() -> None:
+    """The bump rule on the clean runs' span: inside and narrow kept; off it, or too wide, refused."""
+    fit, val = pair()
+    rows, _ = wf.furuta_rows([fit], [val], plant=PLANT)
+    segs = rows['furuta_arm'][0]
+    lo, hi = covered_span(segs)
+    assert -1.5 < lo < -0.5 and 0.5 < hi < 1.5  # the chirp's ±π/4 and the LQ's swing about it
+
+    def bump(centre: float, width: float) -> dict:
+        return {'effect': 'friction_bump', 'param': (centre, width), 'param_std': [1e-3, 1e-3],
+                'coefficients': {}, 'physical': {'bump_centre_rad': centre, 'bump_width_rad': width}}
+    assert refusal(bump(0.3, 0.4), segs, [], FRICTION) is None
+    assert 'outside the span' in refusal(bump(hi + 0.5, 0.4), segs, [], FRICTION)
+    wide = LOCAL_WIDTH_SHARE * (hi - lo) * 1.2
+    assert 'a level, not a spot' in refusal(bump(0.0, wide), segs, [], FRICTION)
+
+
+def test_the_harmonic_grid_keeps_what_the_runs_resolve() -> None:
+    """Half a period inside the span covered, a period over two of the largest steps of φ."""
+    fit, val = pair()
+    rows, _ = wf.furuta_rows([fit], [val], plant=PLANT)
+    segs = rows['furuta_arm'][0]
+    lo, hi = covered_span(segs)
+    kept = resolvable_harmonics(segs, [float(n) for n in range(1, 41)])
+    assert kept == [float(n) for n in range(1, 41) if math.pi / n <= hi - lo]
+    assert 1.0 not in kept and 2.0 in kept  # ±1.2 rad holds half of 2 per revolution, not of 1
+    assert rs.REGISTRY['position_friction'].grid(segs) == [n for n in kept if n <= 8]
+
+
+def test_on_the_clean_runs_no_candidate_reaches_the_size_threshold() -> None:
+    """The rule's false-positive rate: every family fitted alone on runs with nothing to find.
+
+    Two seeds × 1 kHz and 500 Hz, every family of both rows at its best grid value: all under
+    MIN_SIZE_IN_STD (6) standard errors. The largest, a motor gain at 500 Hz, reached 4.4-5.4
+    on three of the pairs, which is why the threshold is 6 and not 4 (at 4: 3 of 72 over).
+    """
+    sizes = {}
+    for seed in (0, 2):
+        for decimate in (10, 20):
+            fit, val = pair(decimate=decimate, seed=seed)
+            rows, _ = wf.furuta_rows([fit], [val], plant=PLANT)
+            for kind, (f, v) in rows.items():
+                for name, effect in rs.REGISTRY.items():
+                    if not effect.applies_to(kind) or name == 'input_delay':  # on an integer grid
+                        continue
+                    grid = effect.grid(f)
+                    p = min(grid, key=lambda g: rs._fit_mse(f, [rs.Added(name, g)])[0])
+                    if effect.refine and p is not None:
+                        p, _ = rs._refine(f, [], name, p, grid, rs._fit_mse(f, [rs.Added(name, p)])[0])
+                    (e,) = rs._report(f, v, [rs.Added(name, p)], [], 1.0)['added']
+                    sizes[(seed, decimate, kind, name)] = size_in_std(e, f, [e])
+    assert len(sizes) == 2 * 2 * 12
+    over = {k: round(v, 1) for k, v in sizes.items() if v >= MIN_SIZE_IN_STD}
+    assert over == {}, over
+
+
+def test_a_refused_family_is_said_in_the_text_and_the_json() -> None:
+    """The ×1.3 levels: the bump the search took first is named with its reason, in both outputs."""
+    fit, val = pair(changes=scaled_levels(1.3))
+    report = wf.find_furuta([fit], [val], plant=PLANT)
+    (refused,) = report['rows']['arm']['refused']
+    assert refused['effect'] == 'friction_bump' and 'outside the span of φ covered' in refused['reason']
+    assert furuta_json(report)['rows']['arm']['refused'] == [refused]
+    assert f'refused friction_bump: {refused["reason"]}' in format_furuta(report)
+
+
+def test_the_structure_left_is_tested_against_the_command_too() -> None:
+    """φ, φ̇, θ, θ̇, u, sgn(u) and frequency on both rows; on the clean runs none flagged."""
+    fit, val = pair()
+    report = wf.find_furuta([fit], [val], plant=PLANT)
+    for row in ('arm', 'pendulum'):
+        structure = report['rows'][row]['structure']
+        assert [s['against'] for s in structure] == ['φ', 'φ̇', 'θ', 'θ̇', 'u', 'sgn(u)', 'frequency']
+        assert not any(s['flagged'] for s in structure), structure
+    assert report['verdict'].endswith('no structure left above the noise')
