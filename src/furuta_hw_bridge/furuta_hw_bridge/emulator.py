@@ -144,6 +144,21 @@ class PacedPlant:
                 time.sleep(delay)
 
 
+def _interrupt(*_: object) -> None:
+    raise KeyboardInterrupt
+
+
+def stop_on_sigint_and_sigterm() -> None:
+    """End the run on SIGINT (Ctrl-C) and SIGTERM alike: KeyboardInterrupt, then the reports.
+
+    Set here, not left to Python: a process started in the background by a non-interactive
+    shell (``cmd &`` in a script, a CI job) inherits SIGINT ignored, and Python then installs
+    no handler of its own, so Ctrl-C or a test's SIGINT would never stop the loop.
+    """
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+
+
 def encoder_counts(x: Sequence[float], arm_cpr: int, pendulum_cpr: int) -> tuple[int, int]:
     """Raw quadrature counters of an encoder board at the state ``x`` = (φ, φ̇, θ, θ̇).
 
@@ -243,6 +258,7 @@ class DeviceEmulator(PacedPlant):
 
 def main(argv: list[str] | None = None) -> int:
     """Open a pty, publish its path, emulate until interrupted."""
+    stop_on_sigint_and_sigterm()  # before anything: a caller may signal once it has read the first line
     parser = argparse.ArgumentParser(prog='device_emulator', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--rate', type=float, default=1000.0, help='device rate [Hz]')
@@ -267,10 +283,6 @@ def main(argv: list[str] | None = None) -> int:
         link = pathlib.Path(args.link)
         link.unlink(missing_ok=True)
         link.symlink_to(device)
-    # the first line, always: callers read the device from it; 'released' follows at the release
-    print(device, flush=True)
-    if report.refused:
-        print(f'device_emulator: {report.message()}', file=sys.stderr)
     emulator = DeviceEmulator(master, rate_hz=args.rate, watchdog=args.watchdog,
                               x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
                               board=args.board,
@@ -278,8 +290,12 @@ def main(argv: list[str] | None = None) -> int:
                               on_trip=lambda s: print(f'watchdog: output zero {s * 1e3:.1f} ms after the '
                                                       'last command', flush=True))
     signal.signal(signal.SIGUSR1, lambda *_: setattr(emulator, 'reset_requested', True))
-    freeze_startup_objects()
-    try:
+    try:  # from the first line on, a signal ends the run with the report
+        # the first line, always: callers read the device from it; 'released' follows at the release
+        print(device, flush=True)
+        if report.refused:
+            print(f'device_emulator: {report.message()}', file=sys.stderr)
+        freeze_startup_objects()
         emulator.run()
     except KeyboardInterrupt:
         pass

@@ -32,7 +32,7 @@ from collections.abc import Callable
 
 from furuta_ros_support.realtime import freeze_startup_objects, set_fifo_priority
 
-from .emulator import PacedPlant, encoder_counts
+from .emulator import PacedPlant, encoder_counts, stop_on_sigint_and_sigterm
 from .scaling import DeviceScaling
 
 FIRMWARE_ENV = 'FURUTA_FIRMWARE_HOST'
@@ -173,13 +173,11 @@ class FirmwarePlant(PacedPlant):
             self.plant.advance(self.torque(), self.period)
 
 
-def _stop(*_: object) -> None:
-    """SIGTERM ends the run as Ctrl-C does: with the reports, the firmware stopped."""
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> int:
     """Start the native firmware, publish its pty, run the plant behind it until interrupted."""
+    # before the first line: a caller may signal once it has read it; the reports follow, the
+    # firmware stopped
+    stop_on_sigint_and_sigterm()
     parser = argparse.ArgumentParser(prog='firmware_sim', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--firmware', default=os.environ.get(FIRMWARE_ENV, ''),
@@ -201,10 +199,6 @@ def main(argv: list[str] | None = None) -> int:
                                    pendulum_cpr=args.counts_per_rev, link=args.link)
     except (ValueError, FirmwareError) as exc:
         parser.error(str(exc))
-    # the first line, always: callers read the device from it; 'released' follows at the release
-    print(firmware.device, flush=True)
-    if report.refused:
-        print(f'firmware_sim: {report.message()}', file=sys.stderr)
     plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
                           on_release=lambda: print('released', flush=True),
                           on_trip=lambda s: print('output disabled by the firmware (its watchdog or '
@@ -212,9 +206,12 @@ def main(argv: list[str] | None = None) -> int:
                                                   'the last command', flush=True))
     signal.signal(signal.SIGUSR1, lambda *_: setattr(plant, 'reset_requested', True))
     signal.signal(signal.SIGUSR2, lambda *_: setattr(plant, 'estop', not plant.estop))
-    signal.signal(signal.SIGTERM, _stop)
-    freeze_startup_objects()
-    try:
+    try:  # from the first line on, a signal ends the run with the reports and the firmware stopped
+        # the first line, always: callers read the device from it; 'released' follows at the release
+        print(firmware.device, flush=True)
+        if report.refused:
+            print(f'firmware_sim: {report.message()}', file=sys.stderr)
+        freeze_startup_objects()
         plant.run()
     except KeyboardInterrupt:
         pass

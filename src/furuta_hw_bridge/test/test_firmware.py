@@ -337,8 +337,9 @@ def test_the_bring_up_sign_checks_hold_through_the_firmware_and_the_plant(
 def stop_or_explain(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
     """SIGINT ``proc``; if it has not ended ``timeout_s`` later, fail with where its Python waits.
 
-    firmware_plant once did not end within 10 s of SIGINT in a loaded suite run and never since:
-    the stacks (py-spy) and what it printed are what that failure needs to be found.
+    firmware_plant did not end within 10 s of SIGINT in two suite runs started in the background
+    (SIGINT inherited ignored: test_sigint_stops_the_plant_even_when_started_with_sigint_ignored);
+    should it happen again, the stacks (py-spy) and what it printed are what it needs.
     """
     import shutil
     import signal
@@ -357,6 +358,25 @@ def stop_or_explain(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
     out = proc.communicate()[0] if proc.stdout else ''
     pytest.fail(f'pid {proc.pid} still running {time.monotonic() - sent:.1f} s after SIGINT; '
                 f'its stacks:\n{stacks}\nits output: {out!r}')
+
+
+@pytest.mark.parametrize('module', ['firmware_plant', 'emulator'])
+def test_sigint_stops_the_plant_even_when_started_with_sigint_ignored(firmware: str, module: str) -> None:
+    """Started as ``cmd &`` from a script (SIGINT inherited ignored), SIGINT still ends it, with its report.
+
+    A suite run launched in the background once left firmware_plant running 10 s after the
+    test's SIGINT: Python installs no KeyboardInterrupt handler over an inherited SIG_IGN.
+    """
+    import signal
+    import subprocess as sp
+    import sys
+
+    args = ['--firmware', firmware] if module == 'firmware_plant' else []
+    proc = sp.Popen([sys.executable, '-m', f'furuta_hw_bridge.{module}', *args], stdout=sp.PIPE, text=True,
+                    preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert proc.stdout.readline().startswith('/dev/pts/')
+    stop_or_explain(proc)
+    assert proc.returncode == 0 and 'periods' in proc.stdout.read()
 
 
 def test_frame_tool_board_brings_up_the_native_firmware(firmware: str, tmp_path: pathlib.Path) -> None:
