@@ -102,19 +102,20 @@ def test_furuta_sim_runs_the_plant_of_a_plant_file(tmp_path: pathlib.Path) -> No
     """--plant F: F's plant, plant friction and effects, the LQ designed for that plant.
 
     The Q printed is the in-process runner's on a scenario built from F's values by hand; the
-    plant differs enough from Table C.2 that the default scenario's Q11 is not it. A rig's
-    ``rig_drive:`` section (what plant_sim does not model) is left out; a bad value is named.
+    plant differs enough from Table C.2 that the default scenario's Q11 is not it. The rig-drive
+    effects (dead time, arm spring) are simulated as plant_sim does; a bad value is named.
     """
     plant_file = tmp_path / 'plant.yaml'
     plant_file.write_text('plant: {J: 0.0021, m2: 0.0338, k_u: 12.0}\nplant_friction: {F_c_pos: 0.012, '
-                          'F_c_neg: 0.012}\neffects: {pendulum_viscous: 2.0e-5}\n'
-                          'rig_drive: {voltage_offset_v: 0.07}\n')
+                          'F_c_neg: 0.012}\neffects: {pendulum_viscous: 2.0e-5, '
+                          'drive_dead_time_s: 0.00025, arm_spring_nm_per_rad: 0.002}\n')
     out = subprocess.run([str(FURUTA), 'sim', '--plant', str(plant_file), '--cycle', 'step',
                           '--duration', '2', '--json'], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     by_hand = Scenario(plant=FurutaParams(J=0.0021, m2=0.0338, k_u=12.0),
                        plant_friction=FrictionParams(F_c_pos=0.012, F_c_neg=0.012),
-                       effects=PlantEffects(pendulum_viscous=2e-5)).with_changes(
+                       effects=PlantEffects(pendulum_viscous=2e-5, drive_dead_time_s=0.00025,
+                                               arm_spring_nm_per_rad=0.002)).with_changes(
         **{'cycle.kind': 'step', 'duration': 2.0, 'cycle.duration': 2.0})
     assert with_plant_file(Scenario(), plant_file).plant == by_hand.plant
     expected = simulate(scenario=by_hand).error_matrix()

@@ -52,6 +52,12 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
                                         bump_centre=0.05, bump_width=0.2, drag_nm_s2=1e-3)},
     {'estimator.model': 'lugre', 'controller.feedback': 'observer',
      'observer.initial_error': (0.0, 0.0, 1.5, 0.0)},  # restarted at the first period
+    # a rig's drive: dead time 3.5 periods (split inside one), offset, arm spring
+    {'estimator.model': 'lugre_freidovich', 'effects.drive_dead_time_s': 3.5e-4,
+     'effects.motor_resistance_ohm': 8.4, 'effects.motor_torque_constant': 0.042,
+     'effects.motor_emf_constant': 0.042, 'effects.motor_voltage_offset_v': 0.05,
+     'effects.arm_spring_nm_per_rad': 2e-3},
+    {'estimator.model': 'coulomb', 'effects.drive_dead_time_s': 2e-4},  # two whole periods
 ])
 def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
     """The numba loop and the loop over the node cores give the same tape (to rounding)."""

@@ -35,8 +35,8 @@ N_PLANT_STATE = 7
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
  RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
  BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG, BACK_EMF_DAMPING, STEP_TIME,
- STEP_FACTOR) = range(21)
-N_EFFECTS = 21
+ STEP_FACTOR, ARM_SPRING, DRIVE_OFFSET_TORQUE) = range(23)
+N_EFFECTS = 23
 
 
 @njit
@@ -83,13 +83,16 @@ def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
 
 @njit
 def arm_extra_torque(phi: float, phi_dot: float, ev: np.ndarray) -> float:
-    """Torques on the arm besides motor and friction [Nm]: ripple, aerodynamic drag, back-EMF.
+    """Torques on the arm besides motor and friction [Nm]: ripple, drag, back-EMF, drive, spring.
 
-    ``A_r sin(n_r φ + ψ_r) − c_d φ̇ |φ̇| − b_emf φ̇``: cogging / torque ripple of the motor (the
-    arm simulator's convention), quadratic drag of the arm moving through air, and the back-EMF
-    of a voltage-driven motor (plant.PlantEffects.motor_resistance_ohm et al.).
+    ``A_r sin(n_r φ + ψ_r) − c_d φ̇ |φ̇| − b_emf φ̇ + M_off − k_s φ``: cogging / torque ripple of
+    the motor (the arm simulator's convention), quadratic drag of the arm moving through air, the
+    back-EMF of a voltage-driven motor (plant.PlantEffects.motor_resistance_ohm et al.), the
+    torque of its drive's voltage offset ``k_t V_off / R_m``, and a spring about φ = 0 (a rig's
+    encoder cable).
     """
-    extra = -ev[QUADRATIC_DRAG] * phi_dot * abs(phi_dot) - ev[BACK_EMF_DAMPING] * phi_dot
+    extra = (-ev[QUADRATIC_DRAG] * phi_dot * abs(phi_dot) - ev[BACK_EMF_DAMPING] * phi_dot
+             + ev[DRIVE_OFFSET_TORQUE] - ev[ARM_SPRING] * phi)
     if ev[RIPPLE_AMPLITUDE] != 0.0:
         extra += ev[RIPPLE_AMPLITUDE] * math.sin(ev[RIPPLE_HARMONIC] * phi + ev[RIPPLE_PHASE])
     return extra

@@ -6,6 +6,7 @@ are the kernels of :mod:`furuta_plant_sim.kernels`.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from collections.abc import Mapping
@@ -80,6 +81,16 @@ class PlantEffects:
         what it was [-] (1: no step): a sudden change of the forces in a run (section 3.2.1).
         Like the drift it scales the whole friction torque, so in sliding the forces F_c and
         F_s, and with them σ0 z, σ1 and F_v: the adaptive estimator adapts the forces only.
+    motor_voltage_offset_v : float
+        V_off of a voltage-driven motor's drive [V]: the motor sees ``V + V_off``, a constant
+        torque ``k_t V_off / R_m`` on the arm (a rig's amplifier offset; needs the motor's three
+        constants).
+    drive_dead_time_s : float
+        d: the torque applied from ``t`` acts from ``t + d`` on [s], the previous one until then
+        (a rig's drive and sampling latency, any fraction of a period; the kernel holds each
+        torque over its span).
+    arm_spring_nm_per_rad : float
+        k_s of a spring on the arm about φ = 0, torque ``−k_s φ`` [Nm/rad] (a rig's encoder cable).
     """
 
     position_friction_amplitude: float = 0.0
@@ -108,6 +119,9 @@ class PlantEffects:
     motor_emf_constant: float = 0.0
     friction_step_time: float = 0.0
     friction_step_factor: float = 1.0
+    motor_voltage_offset_v: float = 0.0
+    drive_dead_time_s: float = 0.0
+    arm_spring_nm_per_rad: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -119,7 +133,8 @@ class PlantEffects:
         require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
                      'resonance_damping', 'quadratic_drag', 'motor_resistance_ohm',
-                     'motor_torque_constant', 'motor_emf_constant', 'friction_step_time'):
+                     'motor_torque_constant', 'motor_emf_constant', 'friction_step_time',
+                     'drive_dead_time_s', 'arm_spring_nm_per_rad'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
         for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width',
@@ -139,6 +154,10 @@ class PlantEffects:
                 if getattr(self, name) <= 0:
                     raise PlantParameterError(name, getattr(self, name), 'must be > 0 for a '
                                               'voltage-driven motor (all three, or none)')
+        if self.motor_voltage_offset_v != 0.0 and self.motor_resistance_ohm == 0.0:
+            raise PlantParameterError('motor_voltage_offset_v', self.motor_voltage_offset_v,
+                                      'needs a voltage-driven motor (motor_resistance_ohm, '
+                                      'motor_torque_constant, motor_emf_constant)')
         if self.friction_bump_amplitude <= -1:
             raise PlantParameterError('friction_bump_amplitude', self.friction_bump_amplitude,
                                       'must be > -1 (friction cannot reverse)')
@@ -159,7 +178,8 @@ class PlantEffects:
             1.0 if self.arm_friction else 0.0, self.ripple_amplitude, self.ripple_harmonic,
             self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
             self.friction_bump_width, self.quadratic_drag, self.back_emf_damping,
-            self.friction_step_time, self.friction_step_factor])
+            self.friction_step_time, self.friction_step_factor, self.arm_spring_nm_per_rad,
+            self.drive_offset_torque])
 
     @property
     def back_emf_damping(self) -> float:
@@ -167,6 +187,13 @@ class PlantEffects:
         if self.motor_resistance_ohm == 0.0:
             return 0.0
         return self.motor_torque_constant * self.motor_emf_constant / self.motor_resistance_ohm
+
+    @property
+    def drive_offset_torque(self) -> float:
+        """k_t V_off / R_m: the torque of the drive's voltage offset [Nm]; 0 without one."""
+        if self.motor_resistance_ohm == 0.0:
+            return 0.0
+        return self.motor_torque_constant * self.motor_voltage_offset_v / self.motor_resistance_ohm
 
 
 class FurutaPlant:
@@ -201,6 +228,9 @@ class FurutaPlant:
         self._fv = np.array(friction.vector)
         self._ev = self.effects.vector
         self._work = np.zeros((6, kernels.N_PLANT_STATE))
+        # drive dead time: the torque acting now, and those applied but not yet acting (start, Nm)
+        self._acting = 0.0
+        self._pending: collections.deque[tuple[float, float]] = collections.deque()
 
     @property
     def state(self) -> np.ndarray:
@@ -208,20 +238,45 @@ class FurutaPlant:
         return self.y[:4].copy()
 
     def reset_state(self, x0: tuple[float, ...]) -> None:
-        """Back to ``x0`` with the friction state at zero, as built; the time ``t`` runs on."""
+        """Back to ``x0`` with the friction state at zero and no torque acting, as built.
+
+        The time ``t`` runs on.
+        """
         self.y[:] = 0.0
         self.y[:4] = x0
+        self._acting = 0.0
+        self._pending.clear()
 
     def arm_friction(self) -> float:
         """Friction torque in the arm joint now [Nm]."""
         return kernels.arm_friction(self.y, self.t, self._fv, self._ev)
 
     def advance(self, motor_torque: float, dt: float) -> int:
-        """Integrate over dt with the motor torque M_M held [Nm]; returns the sub-steps taken."""
-        n, _ = kernels.plant_advance(self.y, self.t, dt, self.min_substeps, float(motor_torque),
-                                     self._dv, self._fv, self._ev, self._work)
-        self.t += dt
-        return n
+        """Integrate over dt with the motor torque M_M applied now [Nm]; returns the sub-steps taken.
+
+        Without a drive dead time the torque is held over dt (ZOH). With one (d), it acts from
+        ``t + d``: the span is integrated piecewise, each torque held over its part.
+        """
+        d = self.effects.drive_dead_time_s
+        if d == 0.0:
+            n, _ = kernels.plant_advance(self.y, self.t, dt, self.min_substeps, float(motor_torque),
+                                         self._dv, self._fv, self._ev, self._work)
+            self.t += dt
+            return n
+        self._pending.append((self.t + d, float(motor_torque)))
+        end, n = self.t + dt, 0
+        tiny = 1e-9 * dt  # a change this close to a span's edge falls on the edge
+        while True:
+            if self._pending and self._pending[0][0] <= self.t + tiny:
+                self._acting = self._pending.popleft()[1]
+                continue
+            stop = self._pending[0][0] if self._pending and self._pending[0][0] < end - tiny else end
+            m, _ = kernels.plant_advance(self.y, self.t, stop - self.t, self.min_substeps,
+                                         self._acting, self._dv, self._fv, self._ev, self._work)
+            n += m
+            self.t = stop
+            if stop == end:
+                return n
 
 
 def load_kernels() -> None:

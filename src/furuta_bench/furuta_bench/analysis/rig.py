@@ -12,10 +12,10 @@
     plant: plant.yaml                 # the identified plant (a plant_sim parameters file)
 
 The plant file is a plant_sim parameters file (``plant:``, ``effects:``, ``plant_friction:``):
-plant_sim (``params_file``) and `furuta residual --plant` read it as it is (the controller's and
-the observer's plant come from their own parameters, not from this file yet); its ``rig_drive:``
-section holds what plant_sim does not model (the drive's offset and dead time, an arm spring),
-so that :func:`plant_vector` rebuilds the lumped vector exactly.
+plant_sim, the lockstep runner, the controller and the observer (``params_file``) and `furuta
+residual --plant` read it as it is. Its ``effects:`` carry the drive's voltage offset and dead
+time and the arm spring beside the motor constants, so that :func:`plant_vector` rebuilds the
+lumped vector exactly and plant_sim simulates the same drive.
 """
 
 from __future__ import annotations
@@ -180,21 +180,21 @@ def plant_document(p: np.ndarray, rig: Rig) -> dict:
         'effects': {'motor_resistance_ohm': rig.motor_resistance_ohm,
                     'motor_torque_constant': float(k_t),
                     'motor_emf_constant': float(p[rl.B] / p[rl.K_V]),
-                    'pendulum_viscous': float(p[rl.D_P])},
+                    'pendulum_viscous': float(p[rl.D_P]),
+                    'motor_voltage_offset_v': float(p[rl.V_OFF]),
+                    'drive_dead_time_s': float(p[rl.DELAY]),
+                    'arm_spring_nm_per_rad': float(p[rl.K_S])},
         'plant_friction': {'F_c_pos': float(p[rl.F_C]), 'F_c_neg': float(p[rl.F_C]),
                            'F_s_pos': float(p[rl.F_C]), 'F_s_neg': float(p[rl.F_C]),
                            'F_v_pos': 0.0, 'F_v_neg': 0.0, 'coulomb_reg_vel': float(p[rl.EPS])},
-        'rig_drive': {'voltage_offset_v': float(p[rl.V_OFF]),
-                      'dead_time_s': float(p[rl.DELAY]),
-                      'arm_spring_nm_per_rad': float(p[rl.K_S])},
     }
 
 
 def plant_vector(path: str | pathlib.Path) -> np.ndarray:
     """The lumped vector of a plant file written by :func:`plant_document` (or by hand).
 
-    ``plant:`` is required; ``effects:`` (motor constants, pendulum_viscous),
-    ``plant_friction:`` (F_c_pos, coulomb_reg_vel) and ``rig_drive:`` default to none.
+    ``plant:`` is required; ``effects:`` (motor constants, pendulum_viscous, the drive's offset
+    and dead time, the arm spring) and ``plant_friction:`` (F_c_pos, coulomb_reg_vel) default to none.
     """
     path = pathlib.Path(path)
     doc = _yaml_mapping(path, '--plant')
@@ -206,7 +206,6 @@ def plant_vector(path: str | pathlib.Path) -> np.ndarray:
         raise DataError(f'--plant {path}: plant.{exc}') from exc
     effects = doc.get('effects') or {}
     friction = doc.get('plant_friction') or {}
-    drive = doc.get('rig_drive') or {}
     p = np.zeros(rl.N_PARAMETERS)
     p[rl.I0] = fp.C3 + fp.J
     p[rl.C1] = fp.C1
@@ -219,9 +218,9 @@ def plant_vector(path: str | pathlib.Path) -> np.ndarray:
     p[rl.F_C] = friction.get('F_c_pos', 0.0)
     p[rl.EPS] = friction.get('coulomb_reg_vel', 0.05)
     p[rl.D_P] = effects.get('pendulum_viscous', 0.0)
-    p[rl.V_OFF] = drive.get('voltage_offset_v', 0.0)
-    p[rl.DELAY] = drive.get('dead_time_s', 0.0)
-    p[rl.K_S] = drive.get('arm_spring_nm_per_rad', 0.0)
+    p[rl.V_OFF] = effects.get('motor_voltage_offset_v', 0.0)
+    p[rl.DELAY] = effects.get('drive_dead_time_s', 0.0)
+    p[rl.K_S] = effects.get('arm_spring_nm_per_rad', 0.0)
     for (name, _, _), value in zip(rl.PARAMETERS, p, strict=True):
         if not math.isfinite(value):
             raise DataError(f'--plant {path}: {name} = {value!r} is not finite')

@@ -173,7 +173,7 @@ def identify_furuta(args: argparse.Namespace) -> int:
     if args.plant_out:
         head = (f'# Identified by `furuta identify --kind furuta --rig {args.rig}` from '
                 f'{len(episodes)} episodes\n# (docs/rig_identification.md). A plant_sim parameters '
-                'file; rig_drive: is what plant_sim does not model.\n')
+                'file:\n# plant_sim, the lockstep runner, the controller and the observer read it.\n')
         try:
             pathlib.Path(args.plant_out).write_text(head + yaml.safe_dump(doc, sort_keys=False))
         except OSError as exc:

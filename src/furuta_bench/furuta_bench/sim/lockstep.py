@@ -166,15 +166,20 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
                   difference: bool, drive: np.ndarray, swing: bool, sp: np.ndarray,
-                  jump_rad: float, out: np.ndarray, out_state: np.ndarray) -> int:
+                  jump_rad: float, dead_whole: int, dead_frac: float, out: np.ndarray,
+                  out_state: np.ndarray) -> int:
     """The loop of the module docstring, compiled. ``out`` (n, 12), ``out_state`` (n, 4, 4).
 
     Returns the observer's restarts (HighGainObserver.restart_on_jump's rule, ``jump_rad``).
 
     ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead);
     ``swing`` runs the swing-up of ``sp`` (furuta_controller.swingup.SwingUpParams.vector).
+    The drive dead time is ``dead_whole`` periods and ``dead_frac`` [s] (:func:`dead_time_split`):
+    over [t_k, t_k + dead_frac) the torque applied ``dead_whole`` + 1 periods ago acts, then the
+    one applied ``dead_whole`` ago, as FurutaPlant.advance integrates it.
     """
     work = np.zeros((6, y.shape[0]))
+    acting = np.zeros(dead_whole + 2)  # applied torques, newest first
     drive_state = np.zeros(2)
     swing_state = ck.new_swing_state()
     est_state = np.zeros(fk.N_STATE)
@@ -263,10 +268,32 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
         out[k, 3] = v_est
         out[k, 4] = command
         out[k, 5] = applied
-        # 8. plant (returns the sub-steps and the friction at t_k)
-        out[k, 7], out[k, 6] = pk.plant_advance(y, t, T, min_substeps, applied, dv, fv_plant, ev,
-                                                work)
+        # 8. plant (returns the sub-steps and the friction at t_k), through the dead time
+        for i in range(dead_whole + 1, 0, -1):
+            acting[i] = acting[i - 1]
+        acting[0] = applied
+        if dead_frac > 0.0 and k >= dead_whole:  # the torque of period k - dead_whole starts acting
+            steps, out[k, 6] = pk.plant_advance(y, t, dead_frac, min_substeps, acting[dead_whole + 1],
+                                                dv, fv_plant, ev, work)
+            more, _ = pk.plant_advance(y, t + dead_frac, T - dead_frac, min_substeps,
+                                       acting[dead_whole], dv, fv_plant, ev, work)
+            out[k, 7] = steps + more
+        else:
+            out[k, 7], out[k, 6] = pk.plant_advance(y, t, T, min_substeps, acting[dead_whole], dv,
+                                                    fv_plant, ev, work)
     return restarts
+
+
+def dead_time_split(dead_time_s: float, period_s: float) -> tuple[int, float]:
+    """A drive dead time as whole periods and the rest [s]; a rest within 1e-9 of a period is none.
+
+    The same tolerance as FurutaPlant.advance, so both backends split a period alike.
+    """
+    whole = math.floor(dead_time_s / period_s)
+    frac = dead_time_s - whole * period_s
+    if frac >= period_s * (1.0 - 1e-9):
+        return whole + 1, 0.0
+    return whole, frac if frac > 1e-9 * period_s else 0.0
 
 
 def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray, observer_restarts: int) -> Tape:
@@ -302,8 +329,8 @@ def _simulate_compiled(s: Scenario) -> Tape:
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
                   reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
                   _drive_vector(s), s.controller.swing_up,
-                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), JUMP_RAD, out,
-                  states)
+                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), JUMP_RAD,
+                  *dead_time_split(s.effects.drive_dead_time_s, T), out, states)
     return _tape(s, out, states, restarts)
 
 

@@ -382,7 +382,7 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
     return scenario_from_mapping(doc)
 
 
-#: the sections of a plant_sim parameters file the runner simulates (a rig file's rig_drive: is not)
+#: the sections of a plant_sim parameters file the runner simulates
 PLANT_FILE_SECTIONS = {'plant': FurutaParams, 'plant_friction': FrictionParams, 'effects': PlantEffects}
 
 
