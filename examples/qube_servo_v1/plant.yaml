@@ -19,6 +19,7 @@ effects:
   motor_voltage_offset_v: 0.0735602863645272
   drive_dead_time_s: 0.0015357308949751022
   arm_spring_nm_per_rad: 0.0016927530084668656
+  arm_friction_model: coulomb_tanh
 plant_friction:
   F_c_pos: 0.0003132950320148378
   F_c_neg: 0.0003132950320148378

@@ -8,10 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-from furuta_bench.sim.lockstep import simulate
-from furuta_bench.sim.scenario import Scenario
+from furuta_bench.sim.lockstep import replay_commands, simulate
+from furuta_bench.sim.scenario import Scenario, scenario_from_mapping, scenario_to_mapping
+from furuta_controller.lq import design_lq
 from furuta_controller.metrics import error_matrix
 from furuta_friction.params import FrictionParams
+from furuta_plant_sim.model import FurutaParams
 
 FIELDS = ('true_state', 'measured_state', 'estimated_state', 'friction_estimate', 'friction_z',
           'arm_torque', 'applied_torque', 'plant_friction', 'estimator_forces')
@@ -58,6 +60,9 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.motor_emf_constant': 0.042, 'effects.motor_voltage_offset_v': 0.05,
      'effects.arm_spring_nm_per_rad': 2e-3},
     {'estimator.model': 'coulomb', 'effects.drive_dead_time_s': 2e-4},  # two whole periods
+    # the loop designed for another plant than the one that runs (observer model, LQ, limit)
+    {'estimator.model': 'lugre', 'controller.feedback': 'observer',
+     'controller_plant': FurutaParams(J=0.0021, m2=0.04, k_u=12.0)},
 ])
 def test_compiled_loop_equals_the_object_loop(changes: dict) -> None:
     """The numba loop and the loop over the node cores give the same tape (to rounding)."""
@@ -182,11 +187,13 @@ def test_sensor_quantization_and_seeded_noise() -> None:
     assert not np.array_equal(a.measured_state[:, 1], c.measured_state[:, 1])
 
 
-@pytest.mark.parametrize(('model', 'arm_limit'), [('none', 0.0), ('lugre_observer_freidovich', 0.0),
-                                                ('none', 0.8)])
-def test_swing_up_compiled_equals_the_object_loop(model: str, arm_limit: float) -> None:
+@pytest.mark.parametrize(('model', 'arm_limit', 'design'), [
+    ('none', 0.0, None), ('lugre_observer_freidovich', 0.0, None), ('none', 0.8, None),
+    ('none', 0.0, FurutaParams(J=0.00147, m2=0.0194))])  # the swing-up's energy from another plant
+def test_swing_up_compiled_equals_the_object_loop(model: str, arm_limit: float,
+                                                  design: FurutaParams | None) -> None:
     """The swing-up from rest (excitation, energy law, brake, catch, LQ) steps alike in both backends."""
-    s = Scenario(duration=7.0, initial_state=(0.0, 0.0, np.pi, 0.0)).with_changes(
+    s = Scenario(duration=7.0, initial_state=(0.0, 0.0, np.pi, 0.0), controller_plant=design).with_changes(
         **{'controller.swing_up': True, 'estimator.model': model, 'controller.arm_limit': arm_limit,
            'sensor.noise_std': (1e-4, 5e-3, 1e-4, 5e-3), 'sensor.quantization': 1e-3})
     a, b = simulate(scenario=s, backend='compiled'), simulate(scenario=s, backend='python')
@@ -194,3 +201,33 @@ def test_swing_up_compiled_equals_the_object_loop(model: str, arm_limit: float) 
         np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-9,
                                    err_msg=field)
     assert abs(np.arctan2(np.sin(a.true_state[-1, 2]), np.cos(a.true_state[-1, 2]))) < 0.1
+
+
+def test_the_loop_is_designed_for_the_controller_plant_and_replays_its_own_commands() -> None:
+    """controller_plant: the LQ of that plant acts on the plant that runs; the replay is exact.
+
+    Left out or equal to the plant, nothing changes. The first command is −K (x_0 − r_0) with K
+    the LQ of the design plant; replayed on the recorded measured states, the loop gives the
+    recorded commands (an estimator, the observer, a filter and a dither in the chain).
+    """
+    base = Scenario(duration=1.0).with_changes(**{'cycle.kind': 'step', 'sensor.quantization': 1e-3,
+                                                  'controller.dither_amplitude': 2e-3})
+    same = simulate(scenario=base.with_changes(controller_plant=base.plant))
+    np.testing.assert_array_equal(same.arm_torque, simulate(scenario=base).arm_torque)
+    design = FurutaParams(J=1.6 * base.plant.J, m2=0.8 * base.plant.m2)
+    tape = simulate(scenario=base.with_changes(controller_plant=design))
+    K = design_lq(design, Q=np.diag(base.controller.Q_diag), R=base.controller.R,
+                  sample_time=base.sample_time).K
+    assert abs(1 - np.linalg.norm(K) / np.linalg.norm(design_lq(
+        base.plant, Q=np.diag(base.controller.Q_diag), R=base.controller.R,
+        sample_time=base.sample_time).K)) > 0.05
+    np.testing.assert_allclose(tape.control_torque[0],
+                               -K @ (tape.measured_state[0] - tape.reference[0]), rtol=1e-12)
+    for changes in ({}, {'estimator.model': 'lugre_observer_freidovich', 'controller.feedback': 'observer',
+                         'controller.filter_hz': 250.0}):
+        s = base.with_changes(controller_plant=design, **changes)
+        run = simulate(scenario=s)
+        replayed = replay_commands(scenario=s, measured=run.measured_state, reference=run.reference)
+        np.testing.assert_allclose(replayed, run.arm_torque, rtol=0, atol=1e-12)
+    # the design plant goes through a scenario file and back
+    assert scenario_from_mapping(scenario_to_mapping(tape.scenario)) == tape.scenario

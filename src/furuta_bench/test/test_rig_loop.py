@@ -17,10 +17,10 @@ from measured_data import DATA
 
 from furuta_bench.analysis import rig as rg
 from furuta_bench.analysis import rig_loop as rl
+from furuta_bench.analysis import rig_residual as rr
 from furuta_bench.analysis.dataio import DataError
 from furuta_plant_sim import model
 from furuta_plant_sim.graph_plant import build_settings
-from furuta_plant_sim.plant import FurutaPlant
 
 RIG = WORKSPACE / 'examples' / 'qube_servo_v1'
 FURUTA = WORKSPACE / '.venv' / 'bin' / 'furuta'
@@ -106,52 +106,26 @@ def test_the_plant_file_round_trips_and_plant_sim_reads_it(tmp_path: pathlib.Pat
 HELD_OUT = DATA / 'qube_koopman' / 'qube_20230828T164508_818_190_982.csv.gz'
 
 
-def plant_sim_in_the_rigs_loop(episode: rl.Episode, rig_: rg.Rig, effects: dict, samples: int) -> np.ndarray:
-    """The rig's law (as the kernel runs it) closed around plant_sim's FurutaPlant of the plant file.
-
-    The plant file read by plant_sim's own loader; ``effects`` overrides its ``effects:`` values.
-    The voltage V is the torque V / k_u (the file's k_u is 1/K_V); the sample before the start
-    acts through the dead time first. Returns the angles (samples, 2) in the rig's columns.
-    """
-    s = build_settings({'params_file': str(rig_.plant_file), 'initial_state': list(episode.x0)})
-    plant = FurutaPlant(s['plant'], s['friction'], dataclasses.replace(s['effects'], **effects),
-                        x0=tuple(episode.x0))
-    k_u, law, signs, quantum = s['plant'].k_u, rig_.law, np.asarray(rig_.signs), np.asarray(rig_.quantum)
-    plant.advance(episode.previous_volts / k_u, 0.0)  # in the drive when the episode starts
-    a = 1.0 / (1.0 + law.tau * law.sample_time_s)
-    y, e_prev = episode.law_state[:2].copy(), episode.law_state[2:].copy()
-    out = np.empty((samples, 2))
-    for k in range(samples):
-        out[k] = signs * plant.state[[0, 2]]
-        e = episode.targets[k] - quantum * np.floor(out[k] / quantum + 0.5)
-        y = law.tau * a * (e - e_prev) + a * y
-        e_prev = e
-        volts = -(law.kp[0] * e[0] + law.kd[0] * y[0] + law.kp[1] * e[1] + law.kd[1] * y[1])
-        plant.advance(np.clip(volts + episode.feedforward[k], -law.u_max, law.u_max) / k_u,
-                      law.sample_time_s)
-    return out
-
-
 def test_plant_sim_simulates_the_rigs_drive_as_furuta_predict_does() -> None:
-    """plant_sim's plant on the identified file predicts the held-out 164508 as `furuta predict` does.
+    """plant_sim's plant of the identified file predicts the held-out 164508 as `furuta predict` does.
 
-    Its first 5 s (2500 samples) in the rig's loop: furuta predict's kernel scored 4.45 %NRMSE
-    there, plant_sim's FurutaPlant 4.43 (its LuGre arm friction, not the kernel's tanh Coulomb
-    of the same level, is the difference): within 0.3 points. Each drive term of the file left
-    out costs plant_sim 0.15-0.45 points (measured): the file's offset, dead time and spring are
-    simulated, and they matter; > 0.05 asserted.
+    The episode whole in the rig's loop (rig_residual.simulate_on_plant, plant_sim's FurutaPlant
+    with the file's tanh Coulomb friction): within 0.1 %NRMSE of furuta predict's kernel (their
+    integrators and dead-time splits differ; measured 2.07 against 2.11). Each drive term of the file left
+    out costs plant_sim at least 0.05 points (measured 0.11, 0.13 and 1.39): the file's offset, dead time and
+    spring are simulated, and they matter.
     """
     r = rig()
     ep = rg.load_episode(HELD_OUT, r)
-    n = 2500
     kernel = rl.simulate_episode(rg.plant_vector(r.plant_file), ep, r.law, r.signs, quantum=r.quantum)
-    kernel_score = rl.episode_scores(kernel[:n, :2], ep.measured[:n])['nrmse_pct']
-    full = rl.episode_scores(plant_sim_in_the_rigs_loop(ep, r, {}, n), ep.measured[:n])['nrmse_pct']
-    assert abs(full - kernel_score) < 0.3, (full, kernel_score)
+    kernel_score = rl.episode_scores(kernel[:, :2], ep.measured)['nrmse_pct']
+    plant = rr.RigPlant.from_file(r.plant_file)
+    full = rl.episode_scores(rr.simulate_on_plant(plant, ep, r)[:, :2], ep.measured)['nrmse_pct']
+    assert abs(full - kernel_score) < 0.1, (full, kernel_score)
     for term in ('motor_voltage_offset_v', 'drive_dead_time_s', 'arm_spring_nm_per_rad'):
-        without = rl.episode_scores(plant_sim_in_the_rigs_loop(ep, r, {term: 0.0}, n),
-                                    ep.measured[:n])['nrmse_pct']
-        assert without > full + 0.05, (term, without, full)
+        without = dataclasses.replace(plant, effects=dataclasses.replace(plant.effects, **{term: 0.0}))
+        left_out = rl.episode_scores(rr.simulate_on_plant(without, ep, r)[:, :2], ep.measured)['nrmse_pct']
+        assert left_out > full + 0.05, (term, left_out, full)
 
 
 def test_a_controller_file_without_a_gain_is_refused_naming_it(tmp_path: pathlib.Path) -> None:

@@ -98,11 +98,25 @@ def arm_extra_torque(phi: float, phi_dot: float, ev: np.ndarray) -> float:
     return extra
 
 
+#: ev[FRICTION_ON]: no arm friction, LuGre (eqs. 3.12/3.13), or the tanh-regularised Coulomb
+#: and viscous levels that a rig's identification fits (furuta_bench.analysis.rig_loop)
+FRICTION_OFF, FRICTION_LUGRE, FRICTION_COULOMB_TANH = 0.0, 1.0, 2.0
+
+
+@njit
+def coulomb_tanh_force(v: float, fv: np.ndarray) -> float:
+    """F_c± tanh(v/ε) + F_v± v [Nm], ε the parameters' coulomb_reg_vel: no state, no stiffness."""
+    level = fv[fk.F_C_POS] if v >= 0.0 else fv[fk.F_C_NEG]
+    return level * math.tanh(v / fv[fk.COULOMB_REG_VEL]) + fk.viscous(v, fv)
+
+
 @njit
 def arm_friction(y: np.ndarray, t: float, fv: np.ndarray, ev: np.ndarray) -> float:
     """Friction torque of the plant's arm joint, eq. 3.13 times the effects' scale [Nm]."""
-    if ev[FRICTION_ON] == 0.0:
+    if ev[FRICTION_ON] == FRICTION_OFF:
         return 0.0
+    if ev[FRICTION_ON] == FRICTION_COULOMB_TANH:
+        return friction_scale(y[PHI], t, ev) * coulomb_tanh_force(y[PHI_DOT], fv)
     return friction_scale(y[PHI], t, ev) * fk.lugre_force(y[Z_F], y[PHI_DOT], fv, 0.0)
 
 
@@ -124,11 +138,13 @@ def plant_rhs(y: np.ndarray, t: float, motor_torque: float, dv: np.ndarray, fv: 
     v = y[PHI_DOT]
     friction = 0.0
     out[Z_F] = 0.0
-    if ev[FRICTION_ON] != 0.0:
+    if ev[FRICTION_ON] == FRICTION_LUGRE:
         rate = v - abs(v) / fk.stribeck_level(v, fv) * y[Z_F]          # eq. 3.12 / σ0
         friction = friction_scale(y[PHI], t, ev) * (
             y[Z_F] + fk.damping(v, fv) * rate + fk.viscous(v, fv))     # eq. 3.13
         out[Z_F] = fv[fk.SIGMA_0] * rate
+    elif ev[FRICTION_ON] == FRICTION_COULOMB_TANH:
+        friction = friction_scale(y[PHI], t, ev) * coulomb_tanh_force(v, fv)
     phi_ddot, theta_ddot = accelerations(v, y[THETA], y[THETA_DOT],
                                          motor_torque - friction + arm_extra_torque(y[PHI], v, ev),
                                          pendulum_joint_friction(y[THETA_DOT], ev), dv)
@@ -156,7 +172,7 @@ def substeps_for(y: np.ndarray, dt: float, min_substeps: int, fv: np.ndarray,
     a is the bristles' relaxation rate σ0|v|/g(v), raised by the direct term σ1(v), which feeds
     the fast bristle mode back into the arm (the stiffness of a constant σ1, section 5.2).
     """
-    if ev[FRICTION_ON] == 0.0:
+    if ev[FRICTION_ON] != FRICTION_LUGRE:
         return min_substeps
     v = y[PHI_DOT]
     ratio = abs(v) / fk.stribeck_level(v, fv)
@@ -201,7 +217,7 @@ def plant_advance(y: np.ndarray, t0: float, dt: float, min_substeps: int, motor_
     for j in range(substeps):
         v = y[PHI_DOT]
         a0 = 0.0
-        if ev[FRICTION_ON] != 0.0:
+        if ev[FRICTION_ON] == FRICTION_LUGRE:
             a0 = fv[fk.SIGMA_0] * abs(v) / fk.stribeck_level(v, fv)
         e_half = math.exp(-0.5 * a0 * h)
         for i in range(n):

@@ -20,6 +20,9 @@ from furuta_friction.params import FrictionParams
 from . import kernels
 from .model import FurutaParams, PlantParameterError
 
+#: the arm's friction models, as the kernels' ev[FRICTION_ON] codes them
+ARM_FRICTION_MODELS = {'lugre': kernels.FRICTION_LUGRE, 'coulomb_tanh': kernels.FRICTION_COULOMB_TANH}
+
 
 @dataclasses.dataclass(frozen=True)
 class PlantEffects:
@@ -55,6 +58,10 @@ class PlantEffects:
         Excitation of the mode by the motor torque [rad/(s² Nm)]; 0 is off.
     arm_friction : bool
         False removes the arm friction altogether (frictionless plant).
+    arm_friction_model : str
+        ``'lugre'`` (default): eqs. 3.12/3.13 with the friction parameters' bristles;
+        ``'coulomb_tanh'``: ``F_c± tanh(φ̇/ε) + F_v± φ̇`` (ε the parameters' ``coulomb_reg_vel``),
+        the friction a rig's closed-loop identification fits (``furuta identify --rig``).
     ripple_amplitude : float
         A_r of a torque ripple / cogging ``A_r sin(n_r φ + ψ_r)`` added to the arm torque [Nm].
     ripple_harmonic : float
@@ -107,6 +114,7 @@ class PlantEffects:
     resonance_damping: float = 0.02
     resonance_gain: float = 0.0
     arm_friction: bool = True
+    arm_friction_model: str = 'lugre'
     ripple_amplitude: float = 0.0
     ripple_harmonic: float = 1.0
     ripple_phase: float = 0.0
@@ -130,7 +138,11 @@ class PlantEffects:
         delay = self.actuator_delay
         if isinstance(delay, bool) or not isinstance(delay, (int, float)) or not math.isfinite(delay):
             raise PlantParameterError('actuator_delay', delay, 'must be a finite number')
-        require_finite_numbers(self, PlantParameterError, skip=('arm_friction', 'actuator_delay'))
+        if self.arm_friction_model not in ARM_FRICTION_MODELS:
+            raise PlantParameterError('arm_friction_model', self.arm_friction_model,
+                                      f'must be one of {", ".join(ARM_FRICTION_MODELS)}')
+        require_finite_numbers(self, PlantParameterError,
+                               skip=('arm_friction', 'arm_friction_model', 'actuator_delay'))
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
                      'resonance_damping', 'quadratic_drag', 'motor_resistance_ohm',
                      'motor_torque_constant', 'motor_emf_constant', 'friction_step_time',
@@ -175,7 +187,8 @@ class PlantEffects:
             self.position_friction_phase, self.friction_drift_rate, self.pendulum_viscous,
             self.pendulum_coulomb, self.pendulum_coulomb_width,
             2.0 * math.pi * self.resonance_frequency, self.resonance_damping, self.resonance_gain,
-            1.0 if self.arm_friction else 0.0, self.ripple_amplitude, self.ripple_harmonic,
+            ARM_FRICTION_MODELS[self.arm_friction_model] if self.arm_friction else 0.0,
+            self.ripple_amplitude, self.ripple_harmonic,
             self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
             self.friction_bump_width, self.quadratic_drag, self.back_emf_damping,
             self.friction_step_time, self.friction_step_factor, self.arm_spring_nm_per_rad,

@@ -81,7 +81,7 @@ def _controller_values(name: str, ph: dict) -> dict:
     return {}
 
 
-def _plant_effects(name: str, ph: dict) -> dict:
+def effect_as_plant_effects(name: str, ph: dict) -> dict:
     """Effect ``name`` as the simulated plant's ``effects:`` (furuta_plant_sim.plant.PlantEffects)."""
     table = {
         'position_friction': {'position_friction_amplitude': 'friction_harmonic',
@@ -134,7 +134,7 @@ def extended_model(report: dict, model: dict | None, *, estimator_model: str = '
         else:
             compensation.append({'effect': name, 'part': NOT_COMPENSATED,
                                  'why': REASONS.get(name, 'no loop parameter carries it')})
-        plant_effects.update(_plant_effects(name, ph))
+        plant_effects.update(effect_as_plant_effects(name, ph))
         arm = _arm_effects(name, ph)
         arm_effects.update(arm)
         if not (arm or est or ctrl):

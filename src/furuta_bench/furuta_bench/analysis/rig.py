@@ -14,8 +14,9 @@
 The plant file is a plant_sim parameters file (``plant:``, ``effects:``, ``plant_friction:``):
 plant_sim, the lockstep runner, the controller and the observer (``params_file``) and `furuta
 residual --plant` read it as it is. Its ``effects:`` carry the drive's voltage offset and dead
-time and the arm spring beside the motor constants, so that :func:`plant_vector` rebuilds the
-lumped vector exactly and plant_sim simulates the same drive.
+time and the arm spring beside the motor constants, and the arm's friction model (the tanh
+Coulomb the identification fits), so that :func:`plant_vector` rebuilds the lumped vector
+exactly and plant_sim simulates the same drive and friction.
 """
 
 from __future__ import annotations
@@ -183,7 +184,8 @@ def plant_document(p: np.ndarray, rig: Rig) -> dict:
                     'pendulum_viscous': float(p[rl.D_P]),
                     'motor_voltage_offset_v': float(p[rl.V_OFF]),
                     'drive_dead_time_s': float(p[rl.DELAY]),
-                    'arm_spring_nm_per_rad': float(p[rl.K_S])},
+                    'arm_spring_nm_per_rad': float(p[rl.K_S]),
+                    'arm_friction_model': 'coulomb_tanh'},
         'plant_friction': {'F_c_pos': float(p[rl.F_C]), 'F_c_neg': float(p[rl.F_C]),
                            'F_s_pos': float(p[rl.F_C]), 'F_s_neg': float(p[rl.F_C]),
                            'F_v_pos': 0.0, 'F_v_neg': 0.0, 'coulomb_reg_vel': float(p[rl.EPS])},

@@ -162,8 +162,24 @@ def momentum_balance(run: Run, plant: FurutaParams, *, smooth_s: float = SMOOTH_
     return p_phi, p_theta, dL_dtheta, signals
 
 
+def steady_friction(v: np.ndarray, friction: FrictionParams, model: str = 'lugre') -> np.ndarray:
+    """The arm friction's steady-state map [Nm]: LuGre's (eq. 4.8) or the tanh Coulomb's.
+
+    ``'coulomb_tanh'`` is ``F_c± tanh(v/ε) + F_v± v``, plant_sim's ``arm_friction_model`` of
+    that name (a rig's identified friction).
+    """
+    if model == 'lugre':
+        return lugre.steady_state_force(v, friction)
+    if model != 'coulomb_tanh':
+        raise ValueError(f"friction model = {model!r}: must be 'lugre' or 'coulomb_tanh'")
+    pos = v >= 0
+    return (np.where(pos, friction.F_c_pos, friction.F_c_neg) * np.tanh(v / friction.coulomb_reg_vel)
+            + np.where(pos, friction.F_v_pos, friction.F_v_neg) * v)
+
+
 def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams | None = None,
-                    input_hold: bool = True, v_stick: float | None = None,
+                    friction_model: str = 'lugre', input_hold: bool = True,
+                    v_stick: float | None = None,
                     arm_half_width_s: float = ARM_HALF_WIDTH_S,
                     pendulum_half_width_s: float = PENDULUM_HALF_WIDTH_S,
                     smooth_s: float = SMOOTH_S) -> tuple[WeakSegment, WeakSegment]:
@@ -172,12 +188,13 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
     Parameters
     ----------
     run : Run
-        Columns phi, theta [rad] and torque [Nm] (the applied torque the bag reports).
+        Columns phi, theta [rad] and torque [Nm] (the applied torque the bag reports); a
+        ``pendulum_friction`` column [Nm] is a known joint friction, taken off the pendulum row.
     plant : FurutaParams
         C1, C2, C3, J, R, g of eqs. 2.25/2.26.
     friction : FrictionParams or None
-        The arm friction held fixed (its steady-state map, eq. 4.8); None fits Coulomb and
-        viscous levels per direction as the base model.
+        The arm friction held fixed (its steady-state map, :func:`steady_friction` of
+        ``friction_model``); None fits Coulomb and viscous levels per direction as the base model.
     input_hold : bool
         True: the torque is held over each period (a device at its loop rate); False: the
         recorded torque is a sample of a faster loop's command, integrated by trapezoids.
@@ -211,7 +228,7 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
         names = ('F_c_pos', 'F_c_neg', 'F_v_pos', 'F_v_neg')
     else:
         # the model's friction, also the shape the friction-scaling effects multiply
-        signals['friction_shape'] = lugre.steady_state_force(phi_dot_s, friction)
+        signals['friction_shape'] = steady_friction(phi_dot_s, friction, friction_model)
         y_arm = y_arm - psi @ signals['friction_shape']
         base, names = np.zeros((len(centres), 0)), ()
         known.update(F_c_pos=friction.F_c_pos, F_c_neg=friction.F_c_neg)
@@ -224,6 +241,8 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
     centres, psi_p, psi_p_in, dpsi_p = test_functions(t, pendulum_half_width_s,
                                                       input_shift_s=shift)
     y_pend = dpsi_p @ p_theta + psi_p @ dL_dtheta
+    if 'pendulum_friction' in run.columns:  # a joint friction M_FP known per sample [Nm]
+        y_pend = y_pend - psi_p @ run['pendulum_friction']
     pend = WeakSegment(run.source, 'furuta_pendulum', centres, np.asarray(y_pend),
                        np.zeros((len(centres), 0)), (), signals, 'Nm', dict(known), psi_p, psi_p_in)
     for seg, what in ((arm, 'arm windows in which the arm slides'), (pend, 'pendulum windows')):
@@ -503,8 +522,8 @@ def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 1
 
 
 def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: FurutaParams,
-                friction: FrictionParams | None = TABLE_C2_FRICTION, min_gain: float = 0.05,
-                max_effects: int = 4, only: list[str] | None = None,
+                friction: FrictionParams | None = TABLE_C2_FRICTION, friction_model: str = 'lugre',
+                min_gain: float = 0.05, max_effects: int = 4, only: list[str] | None = None,
                 v_stick: float | None = None, arm_half_width_s: float = ARM_HALF_WIDTH_S,
                 pendulum_half_width_s: float = PENDULUM_HALF_WIDTH_S) -> dict:
     """The residual search on both rows of closed-loop Furuta runs, with one verdict.
@@ -517,7 +536,8 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
     held-out error, what structure remains, and one verdict sentence.
     """
     rows, fitted = furuta_rows(fit_runs, validation_runs, plant=plant, friction=friction,
-                               v_stick=v_stick, arm_half_width_s=arm_half_width_s,
+                               friction_model=friction_model, v_stick=v_stick,
+                               arm_half_width_s=arm_half_width_s,
                                pendulum_half_width_s=pendulum_half_width_s)
     reports = {}
     for kind, (fit, val) in rows.items():
@@ -543,8 +563,8 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
 
 
 def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: FurutaParams,
-                friction: FrictionParams | None = TABLE_C2_FRICTION, v_stick: float | None = None,
-                arm_half_width_s: float = ARM_HALF_WIDTH_S,
+                friction: FrictionParams | None = TABLE_C2_FRICTION, friction_model: str = 'lugre',
+                v_stick: float | None = None, arm_half_width_s: float = ARM_HALF_WIDTH_S,
                 pendulum_half_width_s: float = PENDULUM_HALF_WIDTH_S) -> tuple[dict, dict]:
     """Fit and held-out segments per row ({kind: (fit, validation)}), and the friction fitted."""
     if not fit_runs:
@@ -552,7 +572,8 @@ def furuta_rows(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
     rows: dict = {k: ([], []) for k in ROW_KINDS}
     for runs, side in ((fit_runs, 0), (validation_runs, 1)):
         for run in runs:
-            arm, pend = furuta_segments(run, plant, friction=friction, input_hold=input_is_held(run),
+            arm, pend = furuta_segments(run, plant, friction=friction, friction_model=friction_model,
+                                        input_hold=input_is_held(run),
                                         v_stick=v_stick, arm_half_width_s=arm_half_width_s,
                                         pendulum_half_width_s=pendulum_half_width_s)
             rows['furuta_arm'][side].append(arm)

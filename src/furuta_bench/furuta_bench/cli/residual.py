@@ -18,6 +18,11 @@ effect maps onto them) and the arm simulator's effects.
         --plant examples/plant_qube_servo.yaml --refit-friction
     furuta residual sysid.csv --validate energy_shaping.csv --kind gravity_joint \
         --columns t=time q=position q_dot=velocity torque=torque
+    furuta residual EPISODE... --validate EPISODE... --rig examples/qube_servo_v1 --set v_stick=0.05
+
+``--rig DIR`` takes a rig's episodes with its identified plant file as the base (its drive and
+joint terms known) and judges each effect found by closed-loop prediction of the held-out
+episodes (furuta_bench.analysis.rig_residual).
 
 The furuta kind reads from ``--set``: ``skip_s`` (leave out the first seconds), ``R_m``, ``k_t``,
 ``k_m`` (a voltage column becomes motor torque with back-EMF), ``v_stick`` [rad/s] and
@@ -49,7 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'with the pendulum is the Furuta plant in closed loop, kind furuta)')
     parser.add_argument('--plant', metavar='PLANT.yaml',
                         help='furuta kind: the plant: section of a plant_sim parameters file '
-                        '(default: Table C.2)')
+                        "(default: Table C.2; with --rig, the rig's whole plant file)")
+    parser.add_argument('--rig', metavar='DIR',
+                        help="a rig folder (rig.yaml): its episodes on its identified plant, each "
+                        'effect judged by closed-loop prediction of the --validate episodes')
     parser.add_argument('--refit-friction', action='store_true',
                         help='furuta kind: fit the arm\'s Coulomb and viscous levels instead of holding '
                         'the model\'s (Table C.2, or --model) fixed')
@@ -174,13 +182,7 @@ def furuta_main(args: argparse.Namespace, runs: list, held: list, model: dict | 
                                 'a voltage column: the furuta kind needs what was applied')
         plant = wf.load_plant(args.plant) if args.plant else None
         friction = None if args.refit_friction else (model or {}).get('friction', FrictionParams())
-        meta = runs[0].meta if runs else {}
-        windows = {'v_stick': meta.get('v_stick'),
-                   'arm_half_width_s': meta.get('arm_half_width_s', wf.ARM_HALF_WIDTH_S),
-                   'pendulum_half_width_s': meta.get('pendulum_half_width_s', wf.PENDULUM_HALF_WIDTH_S)}
-        for name, value in windows.items():
-            if value is not None and not (isinstance(value, float) and value > 0):
-                raise DataError(f'--set {name}={value!r}: must be a number > 0')
+        windows = weak_windows(runs[0].meta if runs else {})
         report = wf.find_furuta(runs, held, plant=plant or wf.FurutaParams(), friction=friction,
                                 min_gain=args.min_gain, only=args.effects, **windows)
     except (DataError, ValueError, OSError) as exc:
@@ -196,10 +198,69 @@ def furuta_main(args: argparse.Namespace, runs: list, held: list, model: dict | 
     return 0
 
 
+def weak_windows(meta: dict) -> dict:
+    """The weak form's windows from ``--set`` (v_stick, arm_/pendulum_half_width_s), checked."""
+    from furuta_bench.analysis import weakform as wf
+    windows = {'v_stick': meta.get('v_stick'),
+               'arm_half_width_s': meta.get('arm_half_width_s', wf.ARM_HALF_WIDTH_S),
+               'pendulum_half_width_s': meta.get('pendulum_half_width_s', wf.PENDULUM_HALF_WIDTH_S)}
+    for name, value in windows.items():
+        if value is not None and not (isinstance(value, float) and value > 0):
+            raise DataError(f'--set {name}={value!r}: must be a number > 0')
+    return windows
+
+
+def rig_main(args: argparse.Namespace) -> int:
+    """``--rig DIR``: the rig's episodes on its plant file, effects judged in closed loop."""
+    from furuta_bench.analysis import rig as rg
+    from furuta_bench.analysis import rig_residual as rr
+    from furuta_bench.analysis import weakform as wf
+    from furuta_bench.analysis.residual_report import format_furuta, furuta_json, plot_furuta
+    try:
+        for flag, given in (('--refit-friction', args.refit_friction), ('--model', args.model),
+                            ('--kind', args.kind not in (None, 'furuta')), ('--columns', args.columns),
+                            ('--units', args.units)):
+            if given:
+                raise DataError(f"{flag} does not go with --rig (the rig's plant file and rig.yaml say it)")
+        rig = rg.load_rig(args.rig)
+        plant_file = args.plant or rig.plant_file
+        if plant_file is None:
+            raise DataError(f'--rig {args.rig}: rig.yaml names no plant: give --plant FILE')
+        if not args.validate:
+            raise DataError('--rig needs --validate EPISODE...: the held-out episodes, predicted '
+                            'in closed loop to judge each effect')
+        p = rg.plant_vector(plant_file)
+        runs = [rr.rig_run(x, rig, p) for x in args.data]
+        held = [rr.rig_run(x, rig, p) for x in args.validate]
+        episodes = [rg.load_episode(x, rig) for x in args.validate]
+        report = wf.find_furuta(runs, held, plant=wf.load_plant(str(plant_file)),
+                                friction=rr.base_friction(p), friction_model='coulomb_tanh',
+                                min_gain=args.min_gain,
+                                only=args.effects, **weak_windows(parse_values(args.meta, '--set')))
+        judged = rr.judge_in_closed_loop(report['added'], plant_file, episodes, rig, p)
+    except (DataError, ValueError, OSError) as exc:
+        print(f'furuta residual: {exc}', file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({**furuta_json(report), 'plant': str(plant_file), 'closed_loop': judged},
+                         indent=1, default=float))
+    else:
+        print(format_furuta(report))
+        print(rr.format_judgement(judged))
+    if args.report:
+        for path in plot_furuta(report, args.report):
+            print(f'furuta residual: wrote {path}', file=sys.stderr)
+    if args.model_out:
+        write_model_out(args.model_out, report, {'friction': rr.base_friction(p)})
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     """Load, split, search, report."""
     from furuta_bench.analysis import free_arm
     from furuta_bench.analysis import residual as rs
+    if args.rig:
+        return rig_main(args)
     try:
         meta = parse_values(args.meta, '--set')
         if args.kind:

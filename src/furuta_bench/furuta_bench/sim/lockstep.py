@@ -7,7 +7,8 @@ Per control period T, in this order (the node graph's order too):
    mode on θ);
 2. observer: the high-gain estimate at t_k, restarted at the measured angles (velocities zero)
    when they are more than ``JUMP_RAD`` off it or it is not finite, as the observer node does;
-3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up);
+3. controller state: per state measured or observed (appendix B.2.3); LQ torque (or swing-up),
+   designed for the scenario's design plant (``controller_plant``, else the plant itself);
 4. friction estimator: F_F at t_k, state advanced;
 5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), drive correction (gain, lag),
    clamp to ±u_max/k_u: the arm_torque command;
@@ -149,8 +150,8 @@ def _lag_cutoff_hz(s: Scenario) -> float:
 
 
 def _loop_design(s: Scenario) -> tuple:
-    """LQ design, observer gain and initial estimate: the same for both backends."""
-    lq = design_lq(s.plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
+    """LQ design (for the design plant), observer gain and initial estimate: both backends."""
+    lq = design_lq(s.design_plant, kind=s.controller.kind, Q=np.diag(s.controller.Q_diag),
                    R=s.controller.R, sample_time=s.sample_time)
     obs = s.observer
     H = high_gain_matrix(obs.roots_arm, obs.roots_pendulum, obs.eps_arm, obs.eps_pendulum)
@@ -159,7 +160,8 @@ def _loop_design(s: Scenario) -> tuple:
 
 
 @njit
-def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.ndarray,
+def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, dv_model: np.ndarray,
+                  fv_plant: np.ndarray,
                   ev: np.ndarray, min_substeps: int, quantization: float, noise: np.ndarray,
                   analog: bool, analog_alpha: float, H: np.ndarray, x_hat: np.ndarray,
                   K: np.ndarray, observed: np.ndarray, filter_alpha: float, torque_limit: float,
@@ -171,6 +173,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
     """The loop of the module docstring, compiled. ``out`` (n, 12), ``out_state`` (n, 4, 4).
 
     Returns the observer's restarts (HighGainObserver.restart_on_jump's rule, ``jump_rad``).
+    The plant runs on ``dv``; the observer and the swing-up on the design plant's ``dv_model``.
 
     ``drive`` is the drive correction's (α, N, g) (furuta_controller.filters.drive_lead);
     ``swing`` runs the swing-up of ``sp`` (furuta_controller.swingup.SwingUpParams.vector).
@@ -225,7 +228,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
             restarts += 1
         for i in range(4):
             x_ctrl[i] = x_hat[i] if observed[i] else x_meas[i]
-        u_ctrl = ck.swing_up_step(x_ctrl, xref[k, 0], dv, sp, swing_state) if swing else math.nan
+        u_ctrl = ck.swing_up_step(x_ctrl, xref[k, 0], dv_model, sp, swing_state) if swing else math.nan
         tracking = math.isnan(u_ctrl)
         if tracking:  # LQ, on θ wrapped to upright
             u_ctrl = 0.0
@@ -255,7 +258,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, fv_plant: np.
             out_state[k, 2, i] = x_hat[i]
             out_state[k, 3, i] = xref[k, i]
         # 6. observer update
-        high_gain_observer_advance(x_hat, x_meas[0], x_meas[2], u_ctrl, H, dv, T)
+        high_gain_observer_advance(x_hat, x_meas[0], x_meas[2], u_ctrl, H, dv_model, T)
         # 7. actuator
         for i in range(delay, 0, -1):
             delay_line[i] = delay_line[i - 1]
@@ -306,12 +309,17 @@ def _tape(scenario: Scenario, out: np.ndarray, states: np.ndarray, observer_rest
                 estimator_forces=out[:, 8:12], observer_restarts=observer_restarts, scenario=scenario)
 
 
+def command_limit(s: Scenario) -> float:
+    """The command's clamp [Nm]: the smaller of the controller's and the drive's torque limits."""
+    return min(s.plant.torque_limit, s.design_plant.torque_limit)
+
+
 def _drive_vector(s: Scenario) -> np.ndarray:
     ratio, alpha = drive_lead(s.controller.drive_lag_s, s.sample_time)
     return np.array([alpha, ratio, s.controller.drive_gain])
 
 
-def _simulate_compiled(s: Scenario) -> Tape:
+def _simulate_compiled(s: Scenario, xref: np.ndarray) -> Tape:
     n, T = s.n_samples, s.sample_time
     y = np.zeros(pk.N_PLANT_STATE)
     y[:4] = s.initial_state
@@ -319,44 +327,93 @@ def _simulate_compiled(s: Scenario) -> Tape:
     pole = FirstOrderLowPass.pole
     out = np.zeros((n, 12))
     states = np.zeros((n, 4, 4))
-    restarts = _run_compiled(n, T, y, np.array(s.plant.dynamics_vector), np.array(s.plant_friction.vector),
+    restarts = _run_compiled(n, T, y, np.array(s.plant.dynamics_vector),
+                  np.array(s.design_plant.dynamics_vector), np.array(s.plant_friction.vector),
                   s.effects.vector, MIN_SUBSTEPS, s.sensor.quantization, noise_table(s),
                   s.sensor.velocity == 'analog_filter', pole(s.sensor.analog_filter_hz, T), H,
                   x_hat, lq.K, np.array(s.controller.observed_mask, dtype=np.bool_),
-                  pole(s.controller.filter_hz, T), s.plant.torque_limit,
+                  pole(s.controller.filter_hz, T), command_limit(s),
                   model_code(s.estimator.model), np.array(s.estimator.params.vector),
                   s.estimator.velocity_source == 'measured', int(s.effects.actuator_delay),
                   pole(_lag_cutoff_hz(s), T), 1.0 + s.effects.motor_gain_error,
-                  reference_table(s), dither_table(s), s.sensor.velocity == 'difference',
+                  xref, dither_table(s), s.sensor.velocity == 'difference',
                   _drive_vector(s), s.controller.swing_up,
-                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.plant), JUMP_RAD,
+                  SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.design_plant), JUMP_RAD,
                   *dead_time_split(s.effects.drive_dead_time_s, T), out, states)
     return _tape(s, out, states, restarts)
 
 
-def _simulate_python(s: Scenario) -> Tape:
+class LoopCommand:
+    """Steps 2-6 of the module docstring over the core objects: a measured state in, a command out.
+
+    The python backend steps it in its loop; :func:`replay_commands` steps it on a recorded run's
+    measured states, so a recorded command can be checked against the law that made it.
+    """
+
+    def __init__(self, s: Scenario) -> None:
+        T = s.sample_time
+        lq, H, x_hat0 = _loop_design(s)
+        self.controller = (SwingUpController(s.design_plant, lq,
+                                             SwingUpParams(arm_limit=s.controller.arm_limit))
+                           if s.controller.swing_up else lq)
+        self.observer = HighGainObserver(s.design_plant, T, H, x0=x_hat0)
+        self.estimator = make_estimator(s.estimator.model, s.estimator.params, T)
+        self.command_filter = (FirstOrderLowPass(s.controller.filter_hz, T)
+                               if s.controller.filter_hz > 0 else None)
+        self.drive = DriveCompensation(s.controller.drive_gain, s.controller.drive_lag_s, T)
+        self.observed = np.array(s.controller.observed_mask)
+        self.limit = command_limit(s)
+        self.swing_up = s.controller.swing_up
+        self.velocity_measured = s.estimator.velocity_source == 'measured'
+
+    def step(self, x_meas: np.ndarray, xref: np.ndarray,
+             dither: float) -> tuple[float, float, float, float, np.ndarray]:
+        """(u_ctrl, F_F, velocity used, command [Nm], estimate at t_k); the observer moves on."""
+        self.observer.restart_on_jump(x_meas[0], x_meas[2])
+        x_hat = np.array(self.observer.estimate)
+        x_ctrl = np.where(self.observed, x_hat, x_meas)
+        u_ctrl = self.controller.torque(x_ctrl, xref)
+        tracking = not self.swing_up or self.controller.balancing
+        v_est = x_meas[1] if self.velocity_measured else x_ctrl[1]
+        friction = self.estimator.step(v_est, control=u_ctrl,
+                                       position_error=x_ctrl[0] - xref[0] if tracking else 0.0,
+                                       velocity_error=x_ctrl[1] - xref[1] if tracking else 0.0,
+                                       position=x_ctrl[0], innovation=x_meas[0] - x_hat[0])
+        u = u_ctrl + friction + dither
+        u = self.command_filter.step(u) if self.command_filter else u
+        command = max(-self.limit, min(self.limit, self.drive.step(u)))
+        self.observer.update(x_meas[0], x_meas[2], u_ctrl)
+        return u_ctrl, friction, v_est, command, x_hat
+
+
+def replay_commands(*, scenario: Scenario, measured: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The commands [Nm] the scenario's loop gives on recorded measured states, one per period.
+
+    ``measured`` and ``reference`` are (n, 4), one row per control period from the run's start;
+    the dither is the scenario's (its seed). For a run the scenario's loop made, this is the
+    recorded /furuta/arm_torque.
+    """
+    loop = LoopCommand(scenario)
+    dither = dither_table(dataclasses.replace(scenario, duration=len(measured) * scenario.sample_time))
+    return np.array([loop.step(np.asarray(x, dtype=float), r, d)[3]
+                     for x, r, d in zip(measured, reference, dither, strict=True)])
+
+
+def _simulate_python(s: Scenario, xref: np.ndarray) -> Tape:
     """The same loop over the core objects (the reference the compiled loop is tested against)."""
     n, T = s.n_samples, s.sample_time
     plant = FurutaPlant(s.plant, s.plant_friction, s.effects, x0=s.initial_state,
                         min_substeps=MIN_SUBSTEPS)
-    lq, H, x_hat0 = _loop_design(s)
-    controller = (SwingUpController(s.plant, lq, SwingUpParams(arm_limit=s.controller.arm_limit))
-                  if s.controller.swing_up else lq)
-    observer = HighGainObserver(s.plant, T, H, x0=x_hat0)
-    estimator = make_estimator(s.estimator.model, s.estimator.params, T)
+    loop = LoopCommand(s)
     analog = s.sensor.velocity == 'analog_filter'
     arm_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T, initial=plant.y[pk.PHI_DOT])
     pend_filter = FirstOrderLowPass(s.sensor.analog_filter_hz, T,
                                     initial=plant.y[pk.THETA_DOT] + plant.y[pk.Q_DOT])
-    command_filter = FirstOrderLowPass(s.controller.filter_hz, T) if s.controller.filter_hz > 0 \
-        else None
     lag = FirstOrderLowPass(_lag_cutoff_hz(s), T) if s.effects.actuator_lag > 0 else None
-    drive = DriveCompensation(s.controller.drive_gain, s.controller.drive_lag_s, T)
     delay_line = collections.deque([0.0] * (s.effects.actuator_delay + 1),
                                    maxlen=s.effects.actuator_delay + 1)
-    noise, xref = noise_table(s), reference_table(s)
+    noise = noise_table(s)
     q = s.sensor.quantization
-    observed = np.array(s.controller.observed_mask)
     out = np.zeros((n, 12))
     states = np.zeros((n, 4, 4))
     dither = dither_table(s)
@@ -378,31 +435,20 @@ def _simulate_python(s: Scenario) -> Tape:
             x_meas = np.array([
                 angles[0], (v_arm if analog else y[pk.PHI_DOT]) + noise[k, 1],
                 angles[1], (v_pend if analog else y[pk.THETA_DOT] + y[pk.Q_DOT]) + noise[k, 3]])
-        observer.restart_on_jump(*angles)
-        x_hat = observer.estimate
-        x_ctrl = np.where(observed, x_hat, x_meas)
-        u_ctrl = controller.torque(x_ctrl, xref[k])
-        tracking = not s.controller.swing_up or controller.balancing
-        v_est = x_meas[1] if s.estimator.velocity_source == 'measured' else x_ctrl[1]
-        friction = estimator.step(v_est, control=u_ctrl,
-                                  position_error=x_ctrl[0] - xref[k, 0] if tracking else 0.0,
-                                  velocity_error=x_ctrl[1] - xref[k, 1] if tracking else 0.0,
-                                  position=x_ctrl[0], innovation=x_meas[0] - x_hat[0])
-        u = u_ctrl + friction + dither[k]
-        u = command_filter.step(u) if command_filter else u
-        command = max(-s.plant.torque_limit, min(s.plant.torque_limit, drive.step(u)))
-        states[k] = (plant.state, x_meas, x_hat, xref[k])
-        observer.update(x_meas[0], x_meas[2], u_ctrl)
+        true_state = plant.state
+        u_ctrl, friction, v_est, command, x_hat = loop.step(x_meas, xref[k], dither[k])
+        states[k] = (true_state, x_meas, x_hat, xref[k])
         delay_line.appendleft(command)
         lagged = lag.step(delay_line[-1]) if lag else delay_line[-1]
         applied = (1.0 + s.effects.motor_gain_error) * lagged
-        out[k, :7] = (u_ctrl, friction, estimator.z, v_est, command, applied, plant.arm_friction())
+        out[k, :7] = (u_ctrl, friction, loop.estimator.z, v_est, command, applied, plant.arm_friction())
         out[k, 7] = plant.advance(applied, T)
-        out[k, 8:12] = estimator.forces
-    return _tape(s, out, states, observer.restarts)
+        out[k, 8:12] = loop.estimator.forces
+    return _tape(s, out, states, loop.observer.restarts)
 
 
-def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
+def simulate(*, scenario: Scenario, backend: str = 'auto',
+             reference: np.ndarray | None = None) -> Tape:
     """Run ``scenario`` in lockstep and return its tape.
 
     Parameters
@@ -411,11 +457,21 @@ def simulate(*, scenario: Scenario, backend: str = 'auto') -> Tape:
         What to run (furuta_bench.sim.scenario; ``Scenario()`` is the thesis's chapter-5 setup).
     backend : {'auto', 'compiled', 'python'}
         See the module docstring.
+    reference : (n_samples, 4) array, optional
+        The reference (φ, φ̇, θ, θ̇) at every sample, e.g. a recorded run's; default: the
+        scenario's cycle (:func:`reference_table`).
     """
+    if reference is None:
+        xref = reference_table(scenario)
+    else:
+        xref = np.ascontiguousarray(reference, dtype=float)
+        if xref.shape != (scenario.n_samples, 4) or not np.all(np.isfinite(xref)):
+            raise ValueError(f'reference: shape {xref.shape}, finite {bool(np.all(np.isfinite(xref)))}; '
+                             f'needs ({scenario.n_samples}, 4) finite values, one row a sample')
     if backend == 'auto':
         backend = 'compiled'
     if backend == 'compiled':
-        return _simulate_compiled(scenario)
+        return _simulate_compiled(scenario, xref)
     if backend == 'python':
-        return _simulate_python(scenario)
+        return _simulate_python(scenario, xref)
     raise ValueError(f"backend = {backend!r}: must be 'auto', 'compiled' or 'python'")

@@ -15,6 +15,11 @@ chapter 5: Table C.2, discrete LQ, state feedback, θ0 = 0.1 rad, plant friction
     controller: {feedback: observer}
     estimator: {model: lugre_freidovich}
     cycle: {kind: step}
+
+``controller_plant:`` (a ``plant:``-like section) is the plant the loop was designed for, when it
+is not the plant that runs: the LQ gains, the observer's model, the swing-up's energy and the
+controller's torque limit come from it, as the controller and observer nodes take theirs from
+their own ``params_file``. Left out, the loop is designed for ``plant``.
 """
 
 from __future__ import annotations
@@ -283,6 +288,7 @@ class Scenario:
     controller: ControllerSpec = dataclasses.field(default_factory=ControllerSpec)
     estimator: EstimatorSpec = dataclasses.field(default_factory=EstimatorSpec)
     cycle: CycleSpec = dataclasses.field(default_factory=CycleSpec)
+    controller_plant: FurutaParams | None = None
 
     def __post_init__(self) -> None:
         """Validate the top-level fields."""
@@ -291,6 +297,14 @@ class Scenario:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ScenarioError('seed', self.seed, 'must be a whole number >= 0')
         object.__setattr__(self, 'initial_state', _vector4('initial_state', self.initial_state))
+        if self.controller_plant is not None and not isinstance(self.controller_plant, FurutaParams):
+            raise ScenarioError('controller_plant', self.controller_plant,
+                                'must be a plant section (FurutaParams) or left out')
+
+    @property
+    def design_plant(self) -> FurutaParams:
+        """The plant the loop is designed for: ``controller_plant``, else ``plant``."""
+        return self.plant if self.controller_plant is None else self.controller_plant
 
     @property
     def n_samples(self) -> int:
@@ -343,10 +357,11 @@ def scenario_from_mapping(doc: Mapping[str, Any]) -> Scenario:
     for key, value in top.items():
         if value is None:
             continue
-        if key in ('plant', 'plant_friction', 'effects', 'estimator', 'cycle') or key in _PARTS:
+        if key in ('plant', 'controller_plant', 'plant_friction', 'effects', 'estimator',
+                   'cycle') or key in _PARTS:
             if not isinstance(value, Mapping):
                 raise ScenarioError(key, value, 'must be a mapping')
-        if key == 'plant':
+        if key in ('plant', 'controller_plant'):
             kwargs[key] = FurutaParams.from_mapping(value)
         elif key == 'plant_friction':
             kwargs[key] = FrictionParams.from_mapping(value)
