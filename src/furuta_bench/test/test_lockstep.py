@@ -60,6 +60,8 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.motor_emf_constant': 0.042, 'effects.motor_voltage_offset_v': 0.05,
      'effects.arm_spring_nm_per_rad': 2e-3},
     {'estimator.model': 'coulomb', 'effects.drive_dead_time_s': 2e-4},  # two whole periods
+    # the tanh Coulomb friction of an identified rig's plant file
+    {'estimator.model': 'coulomb', 'effects.arm_friction_model': 'coulomb_tanh'},
     # the loop designed for another plant than the one that runs (observer model, LQ, limit)
     {'estimator.model': 'lugre', 'controller.feedback': 'observer',
      'controller_plant': FurutaParams(J=0.0021, m2=0.04, k_u=12.0)},

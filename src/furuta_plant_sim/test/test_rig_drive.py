@@ -110,3 +110,24 @@ def test_a_drive_value_the_plant_cannot_use_is_refused_by_name(fields: dict, nam
     """An offset without a voltage-driven motor, a negative dead time or spring, a non-finite one."""
     with pytest.raises(PlantParameterError, match=named):
         PlantEffects.from_mapping(fields)
+
+
+@pytest.mark.parametrize('v', [0.8, 0.02, -0.03, -1.5])
+def test_the_tanh_coulomb_arm_friction_is_the_identified_rigs(v: float) -> None:
+    """arm_friction_model coulomb_tanh: F_c± tanh(v/ε) + F_v± v, no bristle state, no sub-steps.
+
+    The friction a rig's closed-loop identification fits (furuta_bench.analysis.rig_loop); the
+    plant then advances one period in as few sub-steps as asked, where LuGre at these levels
+    needs hundreds.
+    """
+    friction = FrictionParams(F_c_pos=3e-4, F_c_neg=2e-4, F_s_pos=3e-4, F_s_neg=2e-4, F_v_pos=1e-5,
+                              F_v_neg=2e-5, coulomb_reg_vel=0.05)
+    x0 = (0.0, v, 0.0, 0.0)
+    plant = FurutaPlant(FurutaParams(), friction, PlantEffects(arm_friction_model='coulomb_tanh'), x0=x0)
+    level, viscous = (3e-4, 1e-5) if v >= 0 else (2e-4, 2e-5)
+    np.testing.assert_allclose(plant.arm_friction(), level * math.tanh(v / 0.05) + viscous * v, rtol=1e-12)
+    assert plant.advance(0.0, 0.002) == 1
+    lugre = FurutaPlant(FurutaParams(), friction, PlantEffects(), x0=x0)
+    assert lugre.advance(0.0, 0.002) > 50 or abs(v) < 0.05
+    with pytest.raises(PlantParameterError, match='arm_friction_model'):
+        PlantEffects(arm_friction_model='tanh')
