@@ -60,6 +60,8 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.motor_emf_constant': 0.042, 'effects.motor_voltage_offset_v': 0.05,
      'effects.arm_spring_nm_per_rad': 2e-3},
     {'estimator.model': 'coulomb', 'effects.drive_dead_time_s': 2e-4},  # two whole periods
+    # a drive's dead band after its gain
+    {'estimator.model': 'lugre', 'effects.drive_dead_band_nm': 2e-3, 'effects.motor_gain_error': 0.1},
     # the tanh Coulomb friction of an identified rig's plant file
     {'estimator.model': 'coulomb', 'effects.arm_friction_model': 'coulomb_tanh'},
     # the loop designed for another plant than the one that runs (observer model, LQ, limit)
@@ -233,3 +235,14 @@ def test_the_loop_is_designed_for_the_controller_plant_and_replays_its_own_comma
         np.testing.assert_allclose(replayed, run.arm_torque, rtol=0, atol=1e-12)
     # the design plant goes through a scenario file and back
     assert scenario_from_mapping(scenario_to_mapping(tape.scenario)) == tape.scenario
+
+
+def test_a_dead_band_of_the_drive_loses_what_is_within_it() -> None:
+    """The applied torque is a − clip(a, −b, b) of the command a, and the plant runs on it."""
+    s = Scenario(duration=0.5).with_changes(**{'effects.drive_dead_band_nm': 3e-3, 'cycle.kind': 'step'})
+    tape = simulate(scenario=s)
+    a = tape.arm_torque
+    np.testing.assert_allclose(tape.applied_torque, a - np.clip(a, -3e-3, 3e-3), rtol=0, atol=1e-15)
+    assert np.any(np.abs(a) < 3e-3) and np.any(np.abs(a) > 3e-3)
+    assert not np.allclose(tape.true_state, simulate(scenario=Scenario(duration=0.5).with_changes(
+        **{'cycle.kind': 'step'})).true_state)

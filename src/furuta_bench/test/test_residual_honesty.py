@@ -114,7 +114,7 @@ def test_on_the_clean_runs_no_candidate_reaches_the_size_threshold() -> None:
                         p, _ = rs._refine(f, [], name, p, grid, rs._fit_mse(f, [rs.Added(name, p)])[0])
                     (e,) = rs._report(f, v, [rs.Added(name, p)], [], 1.0)['added']
                     sizes[(seed, decimate, kind, name)] = size_in_std(e, f, [e])
-    assert len(sizes) == 2 * 2 * 12
+    assert len(sizes) == 2 * 2 * 13
     over = {k: round(v, 1) for k, v in sizes.items() if v >= MIN_SIZE_IN_STD}
     assert over == {}, over
 
@@ -138,3 +138,19 @@ def test_the_structure_left_is_tested_against_the_command_too() -> None:
         assert [s['against'] for s in structure] == ['φ', 'φ̇', 'θ', 'θ̇', 'u', 'sgn(u)', 'frequency']
         assert not any(s['flagged'] for s in structure), structure
     assert report['verdict'].endswith('no structure left above the noise')
+
+
+@pytest.mark.parametrize(('band_nm', 'decimate'), [(3e-3, 10), (4e-3, 10), (4e-3, 20)])
+def test_a_dead_band_of_the_drive_is_found_as_a_dead_band(band_nm: float, decimate: int) -> None:
+    """The drive loses torques within ±b: drive_dead_band first, its size within 10 %.
+
+    Measured 3.16 mNm for 3 at 1 kHz, 4.18 and 4.29 for 4 at 1 kHz and 500 Hz. Not yet: 3 mNm
+    at 500 Hz, 2 mNm at both rates and 1 mNm at 500 Hz come out as a motor gain of −7 to −12 %
+    (at 2 mNm, 1 kHz the band of 2.08 mNm lowers the held-out error by 47 %, the gain by 51 %),
+    which is what issue 40 still asks to tell apart.
+    """
+    fit, val = pair(decimate=decimate, changes={'effects.drive_dead_band_nm': band_nm})
+    report = wf.find_furuta([fit], [val], plant=PLANT)
+    first = report['rows']['arm']['added'][0]
+    assert first['effect'] == 'drive_dead_band', report['verdict']
+    assert first['physical']['dead_band_nm'] == pytest.approx(band_nm, rel=0.10)

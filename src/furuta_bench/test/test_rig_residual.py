@@ -103,19 +103,19 @@ def test_on_the_qube_what_the_weak_form_adds_to_the_identified_plant_the_closed_
         tmp_path: pathlib.Path) -> None:
     """The real training episodes: six fitted, three held out, the identified plant as the base.
 
-    The weak form adds a motor gain of −6.0 % (20σ of its own error over −4 %) and a spring that
-    undoes most of the identified one; in closed loop the gain wrecks the held-out prediction
-    (2.6 → over 1000 %NRMSE, measured) and the spring alone makes it worse on every episode (2.6 →
-    3.2); a negative drag and a negative pendulum-joint viscosity are no plant's. Nothing is
-    kept, and structure remains (the arm row against φ, a 0.1 Hz peak): what the library lacks.
+    The weak form adds a motor gain (−3.5 % fitted with the rest, ±0.14 %), a spring that undoes
+    most of the identified one, a negative drag and a dead band of 0.43 mNm; in closed loop each
+    makes the held-out prediction worse (2.59 → 3.65, 3.08, 3.00 %NRMSE, measured), and the drag
+    and a negative pendulum-joint viscosity are no plant's. Nothing is kept, and structure
+    remains (the arm row against φ, a 0.1 Hz peak): what the library lacks.
     """
     doc = residual_on_rig([TRAIN[i] for i in (0, 4, 8, 12, 16, 22)], [TRAIN[i] for i in (2, 10, 18)])
     judged = {r['effect']: r for r in doc['closed_loop'][1:]}
     base = doc['closed_loop'][0]['nrmse_after']
     assert 2.0 < base < 3.2  # furuta predict scores these three 2.63 with its own kernel
     gain = judged['motor_gain_error']
-    assert -0.08 < gain['physical']['gain_error'] < -0.04
-    assert gain['judged'] and not gain['kept'] and gain['nrmse_after'] > 3 * base
+    assert -0.08 < gain['physical']['gain_error'] < -0.02
+    assert gain['judged'] and not gain['kept'] and gain['nrmse_after'] > 1.2 * base
     assert judged['position_spring']['physical']['spring_nm_per_rad'] < 0  # against the file's +1.7e-3
     assert not judged['position_spring']['kept']
     assert not any(r['kept'] for r in judged.values())

@@ -9,8 +9,8 @@ detached), the command it was last given and the period's accounting:
 * :meth:`GraphPlant.reset` puts the plant back to its initial state (simulation only); a command
   answering a state from before it (one in flight at the reset) is ignored as stale;
 * the drive's effects (``effects.actuator_delay`` [periods], ``actuator_lag``,
-  ``motor_gain_error``) act on the held command, as the fast runner's; the torque reported as
-  applied is the command the drive was given, which is all a bridge knows;
+  ``motor_gain_error``, ``drive_dead_band_nm``) act on the held command, as the fast runner's;
+  the torque reported as applied is the command the drive was given, which is all a bridge knows;
 * the state it reports is quantised as the fast runner's (``quantization`` [rad]);
 * per stamp it measures the state→command latency, the tick interval and the missed periods.
 
@@ -70,6 +70,7 @@ class GraphPlant:
         self._lag_alpha = math.exp(-self.period / e.actuator_lag) if e.actuator_lag > 0 else 0.0
         self._lagged = 0.0
         self._drive_gain = 1.0 + e.motor_gain_error
+        self._dead_band = e.drive_dead_band_nm
         self.lockstep = s['clock_mode'] == 'lockstep'
         self.command = (0.0, -1)      # (torque, stamp of the state it answers)
         self.command_age = 0
@@ -177,7 +178,8 @@ class GraphPlant:
         """One period under ``torque_nm`` through the drive; the new state is stamped per :meth:`stamp_ns`."""
         self._delay_line.appendleft(torque_nm)
         self._lagged = self._lag_alpha * self._lagged + (1.0 - self._lag_alpha) * self._delay_line[-1]
-        self.plant.advance(self._drive_gain * self._lagged, self.period)
+        self.plant.advance(kernels.dead_band(self._drive_gain * self._lagged, self._dead_band),
+                           self.period)
         if self.lockstep:
             self.periods += 1
         if len(self._sent) > 64:  # unanswered stamps: keep the table small

@@ -55,6 +55,12 @@ def accelerations(phi_dot: float, theta: float, theta_dot: float, arm_torque: fl
 
 
 @njit
+def dead_band(torque: float, band: float) -> float:
+    """A drive's dead band [Nm]: torques within ±band are lost, larger ones come out band less."""
+    return torque - max(-band, min(band, torque))
+
+
+@njit
 def quantize(x: float, q: float) -> float:
     """Angle sensor of resolution q [rad] (round half up); q <= 0 is an ideal sensor."""
     if q <= 0.0:

@@ -98,6 +98,11 @@ class PlantEffects:
         torque over its span).
     arm_spring_nm_per_rad : float
         k_s of a spring on the arm about φ = 0, torque ``−k_s φ`` [Nm/rad] (a rig's encoder cable).
+    drive_dead_band_nm : float
+        A dead band b of the drive [Nm]: the torque it applies is ``a − clip(a, −b, b)`` of the
+        torque a it is asked for (after its gain), as an H-bridge that needs a minimum duty
+        before the motor turns; applied by the runners' actuator stage with the gain and lag
+        (kernels.dead_band), not by FurutaPlant.
     """
 
     position_friction_amplitude: float = 0.0
@@ -130,6 +135,7 @@ class PlantEffects:
     motor_voltage_offset_v: float = 0.0
     drive_dead_time_s: float = 0.0
     arm_spring_nm_per_rad: float = 0.0
+    drive_dead_band_nm: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -146,7 +152,7 @@ class PlantEffects:
         for name in ('actuator_lag', 'pendulum_viscous', 'pendulum_coulomb', 'resonance_gain',
                      'resonance_damping', 'quadratic_drag', 'motor_resistance_ohm',
                      'motor_torque_constant', 'motor_emf_constant', 'friction_step_time',
-                     'drive_dead_time_s', 'arm_spring_nm_per_rad'):
+                     'drive_dead_time_s', 'arm_spring_nm_per_rad', 'drive_dead_band_nm'):
             if getattr(self, name) < 0:
                 raise PlantParameterError(name, getattr(self, name), 'must be >= 0')
         for name in ('pendulum_coulomb_width', 'resonance_frequency', 'friction_bump_width',

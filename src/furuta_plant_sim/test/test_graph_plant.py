@@ -50,11 +50,12 @@ def test_a_short_initial_state_is_refused_naming_it() -> None:
 
 
 def test_the_drive_delays_lags_and_scales_the_command_as_the_fast_runner(tmp_path) -> None:
-    """A dead time of 2 periods, a 5 ms lag and a +20 % gain act between command and plant."""
+    """A dead time of 2 periods, a 5 ms lag, a +20 % gain and a dead band act between command and plant."""
     from furuta_friction.params import FrictionParams
     from furuta_plant_sim.model import FurutaParams
     from furuta_plant_sim.plant import FurutaPlant, PlantEffects
-    effects = {'actuator_delay': 2, 'actuator_lag': 0.005, 'motor_gain_error': 0.2}
+    effects = {'actuator_delay': 2, 'actuator_lag': 0.005, 'motor_gain_error': 0.2,
+               'drive_dead_band_nm': 0.01}
     path = tmp_path / 'plant.yaml'
     path.write_text('effects:\n' + ''.join(f'  {k}: {v}\n' for k, v in effects.items()))
     core = GraphPlant(build_settings({**VALUES, 'params_file': str(path)}))
@@ -66,7 +67,7 @@ def test_the_drive_delays_lags_and_scales_the_command_as_the_fast_runner(tmp_pat
         core.advance(float(u), clock_ns=0)
         delayed = commands[k - 2] if k >= 2 else 0.0
         lagged = alpha * lagged + (1 - alpha) * delayed
-        reference.advance(1.2 * lagged, 1e-3)
+        reference.advance(1.2 * lagged - np.clip(1.2 * lagged, -0.01, 0.01), 1e-3)
     np.testing.assert_allclose(core.plant.state, reference.state, rtol=0, atol=1e-12)
     moved = GraphPlant(build_settings(VALUES))
     for u in commands:

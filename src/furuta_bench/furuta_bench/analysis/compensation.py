@@ -38,6 +38,8 @@ REASONS = {
                       'adapts its levels online would',
     'constant_offset': 'no loop parameter carries a constant arm torque',
     'position_spring': 'no loop parameter carries a spring of the arm',
+    'drive_dead_band': 'no loop parameter carries a dead band of the drive yet (an inverse, '
+                       'b sgn(u) added to the command, would)',
 }
 
 
@@ -97,6 +99,7 @@ def effect_as_plant_effects(name: str, ph: dict) -> dict:
         'friction_drift': {'friction_drift_rate': 'drift_per_s'},
         'pendulum_joint_friction': {'pendulum_viscous': 'viscous_nm_s_per_rad',
                                     'pendulum_coulomb': 'coulomb_nm'},
+        'drive_dead_band': {'drive_dead_band_nm': 'dead_band_nm'},
     }
     return {k: float(ph[v]) for k, v in table.get(name, {}).items() if v in ph}
 

@@ -31,6 +31,7 @@ import numpy as np
 from furuta_bench.sim.scenario import Scenario, with_plant_file
 from furuta_controller.filters import FirstOrderLowPass
 from furuta_friction.params import FrictionParams
+from furuta_plant_sim.kernels import dead_band
 from furuta_plant_sim.model import FurutaParams
 from furuta_plant_sim.plant import FurutaPlant, PlantEffects
 
@@ -155,7 +156,7 @@ def simulate_on_plant(plant: RigPlant, episode: rl.Episode, rig: rg.Rig) -> np.n
 
     The law is :class:`rig_loop.LinearFeedback` as the kernel steps it (encoders' rounding
     included); the voltage V becomes the command torque V / k_u (the file's k_u is 1/K_V),
-    through the drive's gain error and lag, and the plant's drive (offset, dead time). The
+    through the drive's gain error, lag and dead band, and the plant's drive (offset, dead time). The
     sample before the start is in the drive when the episode starts.
     """
     fp = FurutaPlant(plant.plant, plant.friction, plant.effects, x0=tuple(episode.x0))
@@ -175,7 +176,8 @@ def simulate_on_plant(plant: RigPlant, episode: rl.Episode, rig: rg.Rig) -> np.n
         volts = -(law.kp[0] * e[0] + law.kd[0] * y[0] + law.kp[1] * e[1] + law.kd[1] * y[1])
         out[k, 2] = np.clip(volts + episode.feedforward[k], -law.u_max, law.u_max)
         command = lag.step(out[k, 2] / k_u) if lag else out[k, 2] / k_u
-        fp.advance((1.0 + plant.gain_error) * command, law.sample_time_s)
+        fp.advance(dead_band((1.0 + plant.gain_error) * command, plant.effects.drive_dead_band_nm),
+                   law.sample_time_s)
         if not np.all(np.isfinite(fp.state)) or abs(fp.state[0]) > 1e3:
             out[k + 1:] = np.nan  # diverged: the score says so
             break

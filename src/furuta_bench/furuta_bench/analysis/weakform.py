@@ -433,7 +433,7 @@ def _register_weak_forms() -> None:
 
 
 _register_weak_forms()
-
+from furuta_bench.analysis import drive_effects  # noqa: E402, F401 -- registers the drive's dead band
 
 # -- the search over both rows, one verdict -----------------------------------------------------------
 

@@ -13,7 +13,7 @@ Per control period T, in this order (the node graph's order too):
 5. torque = controller + F_F + PRBS dither, low-pass (250 Hz), drive correction (gain, lag),
    clamp to ±u_max/k_u: the arm_torque command;
 6. observer update with this sample's angles and the controller torque without compensation;
-7. actuator (delay, lag, gain error) -> applied torque, held over the period (ZOH);
+7. actuator (delay, lag, gain error, dead band) -> applied torque, held over the period (ZOH);
 8. plant integrated to t_{k+1} (kernels.plant_advance: integrating-factor RK4).
 
 Two backends step the same kernels: ``'compiled'`` runs the loop itself under numba; ``'python'``
@@ -168,8 +168,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, dv_model: np.
                   est_code: int, fv_est: np.ndarray, est_uses_measured: bool, delay: int,
                   lag_alpha: float, gain: float, xref: np.ndarray, dither: np.ndarray,
                   difference: bool, drive: np.ndarray, swing: bool, sp: np.ndarray,
-                  jump_rad: float, dead_whole: int, dead_frac: float, out: np.ndarray,
-                  out_state: np.ndarray) -> int:
+                  jump_rad: float, dead_whole: int, dead_frac: float, dead_band: float,
+                  out: np.ndarray, out_state: np.ndarray) -> int:
     """The loop of the module docstring, compiled. ``out`` (n, 12), ``out_state`` (n, 4, 4).
 
     Returns the observer's restarts (HighGainObserver.restart_on_jump's rule, ``jump_rad``).
@@ -264,7 +264,7 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, dv_model: np.
             delay_line[i] = delay_line[i - 1]
         delay_line[0] = command
         lagged = lag_alpha * lagged + (1.0 - lag_alpha) * delay_line[delay]
-        applied = gain * lagged
+        applied = pk.dead_band(gain * lagged, dead_band)
         out[k, 0] = u_ctrl
         out[k, 1] = friction
         out[k, 2] = est_state[fk.Z_NM]
@@ -339,7 +339,8 @@ def _simulate_compiled(s: Scenario, xref: np.ndarray) -> Tape:
                   xref, dither_table(s), s.sensor.velocity == 'difference',
                   _drive_vector(s), s.controller.swing_up,
                   SwingUpParams(arm_limit=s.controller.arm_limit).vector(s.design_plant), JUMP_RAD,
-                  *dead_time_split(s.effects.drive_dead_time_s, T), out, states)
+                  *dead_time_split(s.effects.drive_dead_time_s, T), s.effects.drive_dead_band_nm,
+                  out, states)
     return _tape(s, out, states, restarts)
 
 
@@ -440,7 +441,7 @@ def _simulate_python(s: Scenario, xref: np.ndarray) -> Tape:
         states[k] = (true_state, x_meas, x_hat, xref[k])
         delay_line.appendleft(command)
         lagged = lag.step(delay_line[-1]) if lag else delay_line[-1]
-        applied = (1.0 + s.effects.motor_gain_error) * lagged
+        applied = pk.dead_band((1.0 + s.effects.motor_gain_error) * lagged, s.effects.drive_dead_band_nm)
         out[k, :7] = (u_ctrl, friction, loop.estimator.z, v_est, command, applied, plant.arm_friction())
         out[k, 7] = plant.advance(applied, T)
         out[k, 8:12] = loop.estimator.forces
