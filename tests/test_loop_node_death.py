@@ -556,13 +556,19 @@ def test_lockstep_loop_stops_while_a_node_is_dead_and_runs_on_from_where_it_stop
     # nodes, matched the first estimator's writer 1.44 s of periods late once in the suite) and
     # from the one the estimator died at (its restart; possibly to the end: check_the_bag)
     died_at_ns = stood['friction_estimator'][0] * period_ns
+    # the run starts at the state the loop stood at, or one period after it: the estimator may die
+    # between writing its estimate of that state to the recorder and to the controller (Fast DDS
+    # delivers to each reader in turn), so the bag holds it and the loop still waits for it (seen
+    # once, beside two busy loops: the run from 2112 ms, the loop standing at 2111)
+    def from_the_death(run: np.ndarray) -> bool:
+        return any(abs(run[0] - (died_at_ns + k * period_ns)) <= 2 for k in (0, 1))
     runs = [run for run in np.split(unanswered, np.flatnonzero(np.diff(unanswered) > period_ns + 2) + 1)
             if run.size]
     print(f'states without an estimate in the bag: {len(unanswered)} of {len(t_state)}, in runs '
           f'(first ms, periods) {[(round(run[0] * 1e-6), run.size) for run in runs]}')
     late_start = bool(runs) and abs(runs[0][0] - t_state[0]) <= 2
     restart = runs[1:] if late_start else runs
-    assert len(restart) <= 1 and all(abs(run[0] - died_at_ns) <= 2 for run in restart), \
+    assert len(restart) <= 1 and all(from_the_death(run) for run in restart), \
         ([(int(run[0]), run.size) for run in runs], died_at_ns)
     if late_start:  # the first estimator's estimates recorded before it died
         assert runs[0][-1] < died_at_ns - period_ns, (int(runs[0][-1]), died_at_ns)
