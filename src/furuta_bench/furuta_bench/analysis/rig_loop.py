@@ -82,19 +82,26 @@ class LinearFeedback:
         return np.array([self.kp[0], self.kd[0], self.kp[1], self.kd[1], self.tau,
                          self.sample_time_s, self.u_max])
 
+    def step(self, e: np.ndarray, state: np.ndarray) -> tuple[float, np.ndarray]:
+        """The law's output u [V] for the errors (2,) of one sample, and the state it carries on.
+
+        The state is (y_arm, y_pend, e_arm, e_pend) after the sample before.
+        """
+        a = 1.0 / (1.0 + self.tau * self.sample_time_s)
+        y = self.tau * a * (e - state[2:]) + a * state[:2]
+        u = -(self.kp[0] * e[0] + self.kd[0] * y[0] + self.kp[1] * e[1] + self.kd[1] * y[1])
+        return u, np.concatenate([y, e])
+
     def replay(self, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The law's output u [V] on recorded errors (n, 2), and its state after each sample.
 
         The state (y_arm, y_pend, e_arm, e_pend) after sample k is what the law carries into k+1.
         """
-        a = 1.0 / (1.0 + self.tau * self.sample_time_s)
         state = np.zeros(4)
         u = np.empty(len(errors))
         states = np.empty((len(errors), 4))
         for k, e in enumerate(errors):
-            y = self.tau * a * (e - state[2:]) + a * state[:2]
-            state = np.concatenate([y, e])
-            u[k] = -(self.kp[0] * e[0] + self.kd[0] * y[0] + self.kp[1] * e[1] + self.kd[1] * y[1])
+            u[k], state = self.step(e, state)
             states[k] = state
         return u, states
 

@@ -28,6 +28,7 @@ import pathlib
 
 import numpy as np
 
+from furuta_bench.sim.lockstep import dead_time_split
 from furuta_bench.sim.scenario import Scenario, with_plant_file
 from furuta_controller.filters import FirstOrderLowPass
 from furuta_friction.params import FrictionParams
@@ -48,8 +49,8 @@ def drive_torque(t: np.ndarray, phi: np.ndarray, volts: np.ndarray, p: np.ndarra
     sample beyond its w whole ones and V[k − w] after it: their mean, weighted by time.
     """
     dt = float(np.median(np.diff(t)))
-    whole = int(math.floor(p[rl.DELAY] / dt))
-    frac = p[rl.DELAY] / dt - whole
+    whole, frac_s = dead_time_split(p[rl.DELAY], dt)  # as the runners split it
+    frac = frac_s / dt
     held = np.concatenate([np.full(whole + 1, volts[0]), volts])
     acting = frac * held[:len(volts)] + (1.0 - frac) * held[1:len(volts) + 1]
     return (p[rl.K_V] * (acting + p[rl.V_OFF]) - p[rl.B] * np.gradient(phi, t) - p[rl.K_S] * phi)
@@ -165,15 +166,12 @@ def simulate_on_plant(plant: RigPlant, episode: rl.Episode, rig: rg.Rig) -> np.n
     lag = FirstOrderLowPass(1.0 / (2 * math.pi * plant.lag_s), law.sample_time_s,
                             initial=episode.previous_volts / k_u) if plant.lag_s > 0 else None
     fp.advance((1.0 + plant.gain_error) * episode.previous_volts / k_u, 0.0)
-    a = 1.0 / (1.0 + law.tau * law.sample_time_s)
-    y, e_prev = episode.law_state[:2].copy(), episode.law_state[2:].copy()
+    state = episode.law_state.copy()
     out = np.empty((len(episode.feedforward), 3))
     for k in range(len(out)):
         out[k, :2] = signs * fp.state[[0, 2]]
-        e = episode.targets[k] - quantum * np.floor(out[k, :2] / quantum + 0.5)
-        y = law.tau * a * (e - e_prev) + a * y
-        e_prev = e
-        volts = -(law.kp[0] * e[0] + law.kd[0] * y[0] + law.kp[1] * e[1] + law.kd[1] * y[1])
+        volts, state = law.step(episode.targets[k] - quantum * np.floor(out[k, :2] / quantum + 0.5),
+                                state)
         out[k, 2] = np.clip(volts + episode.feedforward[k], -law.u_max, law.u_max)
         command = lag.step(out[k, 2] / k_u) if lag else out[k, 2] / k_u
         fp.advance(dead_band((1.0 + plant.gain_error) * command, plant.effects.drive_dead_band_nm),
