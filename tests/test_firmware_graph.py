@@ -7,6 +7,8 @@ and drives the DC motor by voltage, with the observer, the friction estimator (L
 controller as separate processes, real time at 500 Hz, at SCHED_FIFO where the machine allows
 it (the device at 60, above the loop, as a board keeps its own time). The clock starts at the
 release, after 1 s of commands, as in test_node_graph's closed loop through the thesis board.
+``firmware_sim --simavr`` runs the Mega 2560 image itself under simavr (firmware/simavr), at the
+image's own 1 kHz, with the composed loop.
 """
 
 from __future__ import annotations
@@ -105,3 +107,38 @@ def test_the_composed_hardware_graph_holds_the_pendulum_through_the_firmware(
           f'{np.median(late[-500:]):.4f}; {lines[-2:]}')
     assert sorted(started_pids(launched)) == ['composed_graph'], launched[:10]
     assert late.max() < 0.5 and np.median(late[-500:]) < 0.05, (late.max(), lines, launched[-30:])
+
+
+def test_the_composed_loop_holds_the_pendulum_through_the_mega_image_under_simavr(
+        ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
+    """The image that gets flashed, in the loop: firmware_sim --simavr and hw_graph composed at 1 kHz.
+
+    The image's own rate (config.h); opening the port resets the simulated Mega, so the pendulum
+    hangs until commands come, is lifted to θ0 = 0.1 rad over 0.5 s (the encoders count the way
+    up) and released 1 s after the first command; caught, it is held for 10 s. The board runs
+    in real time where the simulated MCU keeps up and on its simulated clock where it does not
+    (its report says how often); the loop's sample time is the device's period either way.
+    """
+    assert os.access(ros_env.get('FURUTA_FIRMWARE_AVR', ''), os.X_OK), 'run `make setup` first'
+    thetas: list[tuple[float, float]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
+        (time.monotonic(), m.theta)), 100)
+    link = tmp_path / 'tty'
+    with Graph(ros_env, tmp_path) as graph:
+        board = graph.start_tool('furuta_hw_bridge', 'firmware_sim', '--simavr', '--theta0', '0.1',
+                                 '--release-after', '1000', '--link', str(link), '--realtime-priority', '60')
+        assert board.stdout.readline().startswith('/dev/pts/')
+        lines = read_lines_in_background(board.stdout)
+        proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'hw_graph.launch.yaml', 'composed:=true',
+                      f'port:={link}', 'baud:=1000000', 'model:=lugre_freidovich', 'sample_time:=0.001',
+                      'realtime_priority:=50')
+        graph.procs.append(proc)
+        launched = read_lines_in_background(proc.stdout)
+        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, launched[-30:])
+        released = time.monotonic()
+        held_10_s = lambda: bool(thetas) and thetas[-1][0] - released > 10.0  # noqa: E731
+        assert spin_until(monitor, held_10_s, 60), launched[-30:]
+    late = np.abs([th for t, th in thetas if t > released])
+    print(f'composed on the Mega image: max |theta| {late.max():.3f}, median of the last second '
+          f'{np.median(late[-1000:]):.4f}; {lines[-2:]}')
+    assert late.max() < 0.5 and np.median(late[-1000:]) < 0.05, (late.max(), lines, launched[-30:])

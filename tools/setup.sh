@@ -132,18 +132,21 @@ find "$ws/install" \( -name '*.nbi' -o -name '*.nbc' \) -delete 2>/dev/null || t
 
 # --- 5. the reference firmware (COLCON_IGNORE'd): natively for the tests, for the board as shipped --
 # The native build is the firmware's logic over a host hardware layer (firmware_sim runs it); the
-# board build (Arduino Mega 2560) needs Debian's gcc-avr, avr-libc and arduino-core-avr.
+# board build (Arduino Mega 2560) needs Debian's gcc-avr, avr-libc and arduino-core-avr, and the
+# board under simulation (furuta_firmware_avr: that image run by simavr's atmega2560 core) needs
+# simavr's library and headers.
 firmware="$ws/src/furuta_hw_bridge/firmware"
 avr_missing=()
 command -v avr-g++ >/dev/null || avr_missing+=(gcc-avr)
 [ -f /usr/lib/avr/include/avr/io.h ] || avr_missing+=(avr-libc)
 [ -d /usr/share/arduino/hardware/arduino/avr/cores/arduino ] || avr_missing+=(arduino-core-avr)
+[ -f /usr/include/simavr/sim_avr.h ] || avr_missing+=(libsimavr-dev)
 if [ "${#avr_missing[@]}" -gt 0 ]; then
     apt_install "${avr_missing[@]}"
 fi
-make -s -C "$firmware" BUILD="$ws/build/firmware" native board > "$ws/log/firmware_build.out" 2>&1 \
+make -s -C "$firmware" BUILD="$ws/build/firmware" native board simavr > "$ws/log/firmware_build.out" 2>&1 \
     || { tail -n 40 "$ws/log/firmware_build.out" >&2; die "firmware build failed (log/firmware_build.out)"; }
-phase_done "firmware build (native and Arduino Mega 2560)"
+phase_done "firmware build (native, Arduino Mega 2560, the Mega under simavr)"
 
 # --- 6. environment script and the `furuta` command -------------------------------------------------
 pyver="$("$venv/bin/python" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')"
@@ -161,6 +164,9 @@ export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # The reference firmware's native build, which firmware_sim runs behind the simulated plant.
 export FURUTA_FIRMWARE_HOST="$ws/build/firmware/native/furuta_firmware_host"
+# The Mega 2560 image as flashed, and the simavr board that runs it (firmware_sim --simavr).
+export FURUTA_FIRMWARE_IMAGE="$ws/build/firmware/mega2560/furuta_firmware.elf"
+export FURUTA_FIRMWARE_AVR="$ws/build/firmware/simavr/furuta_firmware_avr"
 # A child must re-run the wheels' bootstrapper unless it inherits LD_LIBRARY_PATH as well.
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
 EOF

@@ -4,6 +4,8 @@
 #   make board    Arduino Mega 2560: $(BUILD)/mega2560/furuta_firmware.hex (needs gcc-avr, avr-libc,
 #                 arduino-core-avr: `apt-get install gcc-avr avr-libc arduino-core-avr`)
 #   make flash PORT=/dev/ttyACM0   write the .hex with avrdude (the Mega's stk500v2 bootloader)
+#   make simavr   the board under simulation: $(BUILD)/simavr/furuta_firmware_avr runs the Mega image
+#                 under simavr's atmega2560 core (needs `apt-get install simavr libsimavr-dev libelf-dev`)
 #
 # BUILD defaults to build/ beside this file; `make setup` of the workspace builds both into
 # build/firmware/ of the workspace.
@@ -14,8 +16,8 @@ PORT ?= /dev/ttyACM0
 LOGIC := src/protocol.cpp src/device.cpp
 HEADERS := $(wildcard src/*.h host/*.h boards/mega2560/*.h)
 
-.PHONY: all native board flash clean
-all: native board
+.PHONY: all native board simavr flash clean
+all: native board simavr
 
 # --- native ------------------------------------------------------------------------------------
 CXX ?= g++
@@ -64,6 +66,14 @@ $(AVR_DIR)/furuta_firmware.elf: $(OWN_OBJ) $(CORE_OBJ)
 $(AVR_DIR)/furuta_firmware.hex: $(AVR_DIR)/furuta_firmware.elf
 	avr-objcopy -O ihex -R .eeprom $< $@
 	avr-size $<
+
+# --- the Mega under simavr ---------------------------------------------------------------------
+# simavr's headers are C written for gcc: the project's warnings stay on, its pedantry off
+SIMAVR_FLAGS := -std=c++17 -O2 -Wall -Wextra -Werror -Wno-missing-field-initializers $(shell pkg-config --cflags simavr 2>/dev/null || echo -I/usr/include/simavr)
+simavr: $(BUILD)/simavr/furuta_firmware_avr
+$(BUILD)/simavr/furuta_firmware_avr: simavr/avr_board.cpp src/protocol.cpp src/protocol.h Makefile
+	@mkdir -p $(dir $@)
+	$(CXX) $(SIMAVR_FLAGS) -o $@ simavr/avr_board.cpp src/protocol.cpp -lsimavr
 
 flash: $(AVR_DIR)/furuta_firmware.hex
 	avrdude -p atmega2560 -c wiring -P $(PORT) -b 115200 -D -U flash:w:$<:i

@@ -62,6 +62,10 @@ class PacedPlant:
     """
 
     report_name = 'device'
+    # late periods run back to back until the plant is on time again; a device whose own clock is
+    # simulated (and may run slower than the wall's) sets it False: the schedule then starts over
+    # from a period a whole period late, never faster than real time
+    catch_up = True
 
     def __init__(self, *, rate_hz: float, x0: tuple[float, ...], release_after: int,
                  scaling: DeviceScaling | None, on_release: Callable[[], None] | None,
@@ -130,11 +134,13 @@ class PacedPlant:
 
     def run(self, seconds: float = math.inf) -> None:
         """Real-time loop at the device rate (sleeps to the next period)."""
-        start = time.monotonic()
+        begin = start = time.monotonic()
         k = 0
-        while (now := time.monotonic()) - start < seconds:
+        while (now := time.monotonic()) - begin < seconds:
+            lag = now - (start + k * self.period)
+            if lag > self.period and not self.catch_up:
+                start += lag  # the schedule starts over from this period
             if self.released:  # held before: lateness is harmless
-                lag = now - (start + k * self.period)
                 self.late_periods += lag > self.period
                 self.longest_lag_s = max(self.longest_lag_s, lag)
             self.step(now)

@@ -14,7 +14,14 @@ As device_emulator, the pendulum is held at its initial state until the firmware
 been enabled (valid commands coming) for ``--release-after`` periods; SIGUSR1 puts it back and
 holds it again; SIGUSR2 presses or releases the e-stop.
 
+With ``--simavr`` the board is the Mega 2560 image itself (the .elf that gets flashed; env.sh
+names it in ``FURUTA_FIRMWARE_IMAGE``) run by simavr's atmega2560 core in ``furuta_firmware_avr``
+(firmware/simavr, ``FURUTA_FIRMWARE_AVR``): encoder edges on its interrupt pins, the PWM duty and
+direction read back from its timer and pins, its UART on the pty, its clock the simulated cycles.
+Its configuration is the image's; opening its port resets it, as a Mega's USB port does.
+
     ros2 run furuta_hw_bridge firmware_sim --link /tmp/furuta_tty   # prints the device path
+    ros2 run furuta_hw_bridge firmware_sim --simavr --link /tmp/furuta_tty
 """
 
 from __future__ import annotations
@@ -33,9 +40,12 @@ from collections.abc import Callable
 from furuta_ros_support.realtime import freeze_startup_objects, set_fifo_priority
 
 from .emulator import PacedPlant, encoder_counts, stop_on_sigint_and_sigterm
+from .frames import FrameParser, InfoFrame, InfoRequestFrame
 from .scaling import DeviceScaling
 
 FIRMWARE_ENV = 'FURUTA_FIRMWARE_HOST'
+IMAGE_ENV = 'FURUTA_FIRMWARE_IMAGE'  # the Mega 2560 image, as flashed
+SIMAVR_ENV = 'FURUTA_FIRMWARE_AVR'   # the board under simavr that runs it (firmware/simavr)
 _INPUTS = struct.Struct('<IiiB')  # t_us, arm counts, pendulum counts, e-stop
 _OUTPUT = struct.Struct('<fBI')   # duty, enabled, command frames the firmware accepted so far
 ANSWER_TIMEOUT_S = 2.0  # the firmware answers a period in microseconds; a stalled machine in less
@@ -47,6 +57,8 @@ class FirmwareError(RuntimeError):
 
 class FirmwareProcess:
     """The native firmware as a child process: one record in and one out per device period."""
+
+    resets_on_open = False  # the native build keeps its counters when the port is opened
 
     def __init__(self, binary: str, *, rate_hz: int = 1000, watchdog_ms: int = 50,
                  supply_mv: int = 12000, arm_cpr: int = 4096, pendulum_cpr: int = 4096,
@@ -102,8 +114,62 @@ class FirmwareProcess:
         return self.proc.stderr.read().decode().strip()
 
 
+class ImageProcess(FirmwareProcess):
+    """The Mega 2560 image under simavr (``furuta_firmware_avr``): the board as flashed, simulated.
+
+    Its device clock is the simulated MCU's cycle count, one record per device period as the
+    native build's. Its configuration is the image's own (config.h), read from the info frame it
+    answers at boot; a requested value that differs is refused, naming the field. Opening its
+    port resets the MCU, as the Mega's DTR line does: the counters start at 0 there.
+    """
+
+    resets_on_open = True
+
+    def __init__(self, harness: str, image: str, *, link: str = '', profile: bool = False,
+                 **expected: int | None) -> None:
+        if not harness or not os.access(harness, os.X_OK):
+            raise FirmwareError(f'simavr board = {harness!r}: not an executable; `make setup` builds it '
+                                f'(firmware/simavr, needs libsimavr-dev) and names it in {SIMAVR_ENV}')
+        if not image or not os.path.isfile(image):
+            raise FirmwareError(f'image = {image!r}: no such file; `make setup` builds the Mega 2560 image '
+                                f'and names it in {IMAGE_ENV}')
+        rate_hz = expected.get('rate_hz') or 1000
+        args = [harness, image, '--probe', InfoRequestFrame().encode().hex(),
+                '--period-us', str(1_000_000 // rate_hz)]
+        args += ['--link', link] if link else []
+        args += ['--profile'] if profile else []
+        self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, bufsize=0, start_new_session=True)
+        self.commands = 0
+        self.device = self.proc.stderr.readline().decode().strip()
+        probe = self.proc.stderr.readline().decode().split()
+        if not self.device.startswith('/dev/') or probe[:1] != ['probe']:
+            self.proc.kill()
+            raise FirmwareError(f'{harness}: {self.device or "no device path"} '
+                                f'{self.proc.stderr.read().decode().strip()}')
+        answers = [f for f in FrameParser().feed(bytes.fromhex(''.join(probe[1:])))
+                   if isinstance(f, InfoFrame)]
+        if not answers:
+            self.close()
+            raise FirmwareError(f'image = {image!r}: no info frame in its answer to an info request at boot')
+        self.info = info = answers[0]
+        self.config = {'rate_hz': info.rate_hz, 'watchdog_ms': info.watchdog_ms, 'supply_mv': info.supply_mv,
+                       'arm_cpr': info.arm_counts_per_rev, 'pendulum_cpr': info.pendulum_counts_per_rev}
+        for name, value in expected.items():
+            if value is not None and value != self.config[name]:
+                self.close()
+                raise FirmwareError(f'{name} = {value}: the image was built with {self.config[name]} '
+                                    '(boards/mega2560/config.h); build it again to change it')
+
+
 class FirmwarePlant(PacedPlant):
-    """The plant behind the native firmware, in real time at the firmware's rate."""
+    """The plant behind the firmware, in real time at the firmware's rate.
+
+    Behind a board that resets when its port is opened (the image under simavr, as a real Mega),
+    the counters start over at the open, so the pendulum hangs until commands come and is then
+    lifted by hand to ``x0``'s θ over the first half of ``release_after`` (the encoders count
+    the way up), and released there; the periods never run faster than real time.
+    """
 
     report_name = 'firmware_sim'
 
@@ -111,6 +177,10 @@ class FirmwarePlant(PacedPlant):
                  release_after: int = 100, scaling: DeviceScaling | None = None,
                  on_release: Callable[[], None] | None = None,
                  on_trip: Callable[[float], None] | None = None) -> None:
+        self.lift_to = x0 if firmware.resets_on_open else None
+        if self.lift_to is not None:
+            x0 = (x0[0], 0.0, math.pi, 0.0)
+            self.catch_up = False
         super().__init__(rate_hz=firmware.config['rate_hz'], x0=x0, release_after=release_after,
                          scaling=scaling, on_release=on_release, on_trip=on_trip)
         self.firmware = firmware
@@ -145,6 +215,9 @@ class FirmwarePlant(PacedPlant):
     def device_period(self, now: float) -> None:
         """One firmware period: counters and clock in, H-bridge output out, the plant advanced."""
         c = self.firmware.config
+        if self.lift_to is not None and not self.released:  # held, and lifted once commands come
+            up = min(1.0, self.commands_received / max(1, self.release_after // 2))
+            self.plant.reset_state((self.lift_to[0], 0.0, math.pi + (self.lift_to[2] - math.pi) * up, 0.0))
         arm, pendulum = encoder_counts(self.plant.state, c['arm_cpr'], c['pendulum_cpr'])
         # the device's clock is this loop's period grid: one record, one firmware period
         t_us = int(round(self.periods * self.period * 1e6))
@@ -182,21 +255,34 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--firmware', default=os.environ.get(FIRMWARE_ENV, ''),
                         help=f'the native build (default: ${FIRMWARE_ENV})')
-    parser.add_argument('--rate', type=int, default=1000, help='device rate [Hz]')
-    parser.add_argument('--watchdog-ms', type=int, default=50, help='the firmware\'s command watchdog [ms]')
-    parser.add_argument('--supply-mv', type=int, default=12000, help='H-bridge supply [mV]')
-    parser.add_argument('--counts-per-rev', type=int, default=4096, help='both encoders, x4 decoded')
+    parser.add_argument('--simavr', action='store_true',
+                        help='run the Mega 2560 image under simavr instead of the native build')
+    parser.add_argument('--image', default=os.environ.get(IMAGE_ENV, ''),
+                        help=f'with --simavr: the image (default: ${IMAGE_ENV})')
+    parser.add_argument('--board', default=os.environ.get(SIMAVR_ENV, ''),
+                        help=f'with --simavr: the simavr board (default: ${SIMAVR_ENV})')
+    # with --simavr these are the image's own (config.h); given, they must match it
+    parser.add_argument('--rate', type=int, help='device rate [Hz] (native: 1000)')
+    parser.add_argument('--watchdog-ms', type=int, help='the firmware\'s command watchdog [ms] (native: 50)')
+    parser.add_argument('--supply-mv', type=int, help='H-bridge supply [mV] (native: 12000)')
+    parser.add_argument('--counts-per-rev', type=int, help='both encoders, x4 decoded (native: 4096)')
     parser.add_argument('--theta0', type=float, default=0.1, help='initial θ [rad] (held there)')
     parser.add_argument('--link', default='', help='create a symlink to the device at this path')
     parser.add_argument('--release-after', type=int, default=100,
                         help='hold the pendulum until the output was enabled this many periods')
     parser.add_argument('--realtime-priority', type=int, default=0, help='SCHED_FIFO priority 1-99')
     args = parser.parse_args(argv)
+    config = {'rate_hz': args.rate, 'watchdog_ms': args.watchdog_ms, 'supply_mv': args.supply_mv,
+              'arm_cpr': args.counts_per_rev, 'pendulum_cpr': args.counts_per_rev}
     try:
         report = set_fifo_priority(args.realtime_priority)
-        firmware = FirmwareProcess(args.firmware, rate_hz=args.rate, watchdog_ms=args.watchdog_ms,
-                                   supply_mv=args.supply_mv, arm_cpr=args.counts_per_rev,
-                                   pendulum_cpr=args.counts_per_rev, link=args.link)
+        if args.simavr:
+            firmware: FirmwareProcess = ImageProcess(args.board, args.image, link=args.link, **config)
+        else:
+            defaults = {'rate_hz': 1000, 'watchdog_ms': 50, 'supply_mv': 12000, 'arm_cpr': 4096,
+                        'pendulum_cpr': 4096}
+            firmware = FirmwareProcess(args.firmware, link=args.link,
+                                       **{k: v if v is not None else defaults[k] for k, v in config.items()})
     except (ValueError, FirmwareError) as exc:
         parser.error(str(exc))
     plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,

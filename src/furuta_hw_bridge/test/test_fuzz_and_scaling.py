@@ -146,3 +146,37 @@ def test_the_emulator_plays_an_encoder_board_as_the_firmware_does() -> None:
         DeviceEmulator(master, board='usb')
     os.close(master)
     os.close(slave)
+
+
+@pytest.mark.parametrize('catch_up', [True, False])
+def test_a_late_device_catches_up_or_starts_its_schedule_over(monkeypatch: pytest.MonkeyPatch,
+                                                              catch_up: bool) -> None:
+    """One period that takes 3.5 periods: run back to back after it, or started over from it.
+
+    On a clock of the test's own (time.monotonic and time.sleep replaced), 1 kHz: a device that
+    keeps the wall's time (the native firmware, the emulator) runs the three missed periods at
+    once; one whose own clock is simulated (the image under simavr) goes on one period apart,
+    never faster than real time.
+    """
+    from furuta_hw_bridge import emulator
+
+    clock = [0.0]
+    monkeypatch.setattr(emulator.time, 'monotonic', lambda: clock[0])
+    monkeypatch.setattr(emulator.time, 'sleep', lambda s: clock.__setitem__(0, clock[0] + s))
+    starts: list[float] = []
+
+    class Device(emulator.PacedPlant):
+        def device_period(self, now: float) -> None:
+            starts.append(now)
+            clock[0] += 3.5e-3 if len(starts) == 5 else 0.1e-3
+
+    device = Device(rate_hz=1000, x0=(0.0, 0.0, 0.1, 0.0), release_after=0, scaling=None,
+                    on_release=None, on_trip=None)
+    device.catch_up = catch_up
+    device.run(seconds=0.012)
+    gaps = [round(b - a, 6) for a, b in zip(starts, starts[1:], strict=False)]
+    assert gaps[:3] == [1e-3] * 3 and gaps[4] == 3.5e-3
+    if catch_up:
+        assert gaps[5:8] == [1e-4, 1e-4, 3e-4] and device.late_periods == 2, gaps
+    else:
+        assert set(gaps[5:]) == {1e-3} and device.late_periods == 1, gaps
