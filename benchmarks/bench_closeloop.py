@@ -4,8 +4,8 @@
     . env.sh && python benchmarks/bench_closeloop.py --runner graph  # the node graph, about 8 min a case
     . env.sh && python benchmarks/bench_closeloop.py --cases 'gain error +15 %' 'clean'
 
-For each case of benchmarks/bench_residual.py (one undeclared plant effect each, the same sizes)
-and a voltage-driven motor's back-EMF:
+For each case of benchmarks/bench_residual.py (one undeclared plant effect each, the same sizes),
+a voltage-driven motor's back-EMF and a drive's dead band:
 ``furuta closeloop``'s chain (furuta_bench.analysis.closeloop) with the loop's scheme
 lugre_freidovich and the Table C.2 model: fit and validation runs, the residual search, the
 extended model loaded by the friction estimator and the controller, the zero, step and chirp
@@ -29,10 +29,11 @@ from bench_residual import CASES as RESIDUAL_CASES  # noqa: E402
 
 from furuta_bench.analysis.closeloop import CYCLES, RUNNERS, close_the_loop  # noqa: E402
 
-#: the residual benchmark's cases, and a voltage-driven motor whose back-EMF (k_t k_m/R_m =
-#: 0.042²/0.84) the model is not told about
+#: the residual benchmark's cases, a voltage-driven motor whose back-EMF (k_t k_m/R_m =
+#: 0.042²/0.84) the model is not told about, and a drive's dead band
 CASES = {**RESIDUAL_CASES, 'back-EMF 2.1e-3 Nm s/rad': {
-    'motor_resistance_ohm': 0.84, 'motor_torque_constant': 0.042, 'motor_emf_constant': 0.042}}
+    'motor_resistance_ohm': 0.84, 'motor_torque_constant': 0.042, 'motor_emf_constant': 0.042},
+    'dead band 3 mNm': {'drive_dead_band_nm': 3e-3}}
 
 
 def describe(result: dict) -> str:

@@ -78,6 +78,35 @@ def test_the_loop_holds_the_pendulum_through_an_encoder_board(
     assert last_second < 0.05, (last_second, lines, graph.logs())
 
 
+def hold_through_composed_graph(ros_env: dict[str, str], monitor, tmp_path: pathlib.Path,
+                                board_args: tuple[str, ...], launch_args: tuple[str, ...],
+                                rate_hz: int, hold_s: float) -> tuple[np.ndarray, list[str], list[str]]:
+    """firmware_sim with ``board_args``, hw_graph composed on its pty; |θ| after the release.
+
+    Returns |θ| of /furuta/measured_state from the release on (held ``hold_s``), the board's
+    lines and the launch's.
+    """
+    thetas: list[tuple[float, float]] = []
+    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
+        (time.monotonic(), m.theta)), 100)
+    link = tmp_path / 'tty'
+    with Graph(ros_env, tmp_path) as graph:
+        board = graph.start_tool('furuta_hw_bridge', 'firmware_sim', *board_args, '--theta0', '0.1',
+                                 '--release-after', str(rate_hz), '--link', str(link))
+        assert board.stdout.readline().startswith('/dev/pts/')
+        lines = read_lines_in_background(board.stdout)
+        proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'hw_graph.launch.yaml', 'composed:=true',
+                      f'port:={link}', 'model:=lugre_freidovich', f'sample_time:={1 / rate_hz:g}',
+                      *launch_args)
+        graph.procs.append(proc)
+        launched = read_lines_in_background(proc.stdout)
+        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, launched[-30:])
+        released = time.monotonic()
+        held = lambda: bool(thetas) and thetas[-1][0] - released > hold_s  # noqa: E731
+        assert spin_until(monitor, held, 30 + 3 * hold_s), launched[-30:]
+    return np.abs([th for t, th in thetas if t > released]), lines, launched
+
+
 def test_the_composed_hardware_graph_holds_the_pendulum_through_the_firmware(
         ros_env: dict[str, str], monitor, tmp_path: pathlib.Path) -> None:
     """hw_graph.launch.yaml composed:=true: hw_bridge and the loop in one process on firmware_sim.
@@ -85,24 +114,8 @@ def test_the_composed_hardware_graph_holds_the_pendulum_through_the_firmware(
     Released at θ0 = 0.1 rad at 500 Hz, the pendulum is caught and held for 6 s; the launch
     started one loop process, not four.
     """
-    thetas: list[tuple[float, float]] = []
-    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
-        (time.monotonic(), m.theta)), 100)
-    link = tmp_path / 'tty'
-    with Graph(ros_env, tmp_path) as graph:
-        board = graph.start_tool('furuta_hw_bridge', *DEVICES['native firmware'], '--rate', '500',
-                                 '--theta0', '0.1', '--release-after', '500', '--link', str(link))
-        assert board.stdout.readline().startswith('/dev/pts/')
-        lines = read_lines_in_background(board.stdout)
-        proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'hw_graph.launch.yaml', 'composed:=true',
-                      f'port:={link}', 'model:=lugre_freidovich', 'sample_time:=0.002')
-        graph.procs.append(proc)
-        launched = read_lines_in_background(proc.stdout)
-        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, launched[-30:])
-        released = time.monotonic()
-        held_6_s = lambda: bool(thetas) and thetas[-1][0] - released > 6.0  # noqa: E731
-        assert spin_until(monitor, held_6_s, 30), launched[-30:]
-    late = np.abs([th for t, th in thetas if t > released])
+    late, lines, launched = hold_through_composed_graph(
+        ros_env, monitor, tmp_path, ('--watchdog-ms', '50', '--rate', '500'), (), 500, 6.0)
     print(f'composed on the firmware: max |theta| {late.max():.3f}, median of the last second '
           f'{np.median(late[-500:]):.4f}; {lines[-2:]}')
     assert sorted(started_pids(launched)) == ['composed_graph'], launched[:10]
@@ -120,25 +133,9 @@ def test_the_composed_loop_holds_the_pendulum_through_the_mega_image_under_simav
     (its report says how often); the loop's sample time is the device's period either way.
     """
     assert os.access(ros_env.get('FURUTA_FIRMWARE_AVR', ''), os.X_OK), 'run `make setup` first'
-    thetas: list[tuple[float, float]] = []
-    monitor.create_subscription(FurutaState, '/furuta/measured_state', lambda m: thetas.append(
-        (time.monotonic(), m.theta)), 100)
-    link = tmp_path / 'tty'
-    with Graph(ros_env, tmp_path) as graph:
-        board = graph.start_tool('furuta_hw_bridge', 'firmware_sim', '--simavr', '--theta0', '0.1',
-                                 '--release-after', '1000', '--link', str(link), '--realtime-priority', '60')
-        assert board.stdout.readline().startswith('/dev/pts/')
-        lines = read_lines_in_background(board.stdout)
-        proc = launch(ros_env, tmp_path / 'logs', 'furuta_bench', 'hw_graph.launch.yaml', 'composed:=true',
-                      f'port:={link}', 'baud:=1000000', 'model:=lugre_freidovich', 'sample_time:=0.001',
-                      'realtime_priority:=50')
-        graph.procs.append(proc)
-        launched = read_lines_in_background(proc.stdout)
-        assert spin_until(monitor, lambda: 'released' in lines, 90), (lines, launched[-30:])
-        released = time.monotonic()
-        held_10_s = lambda: bool(thetas) and thetas[-1][0] - released > 10.0  # noqa: E731
-        assert spin_until(monitor, held_10_s, 60), launched[-30:]
-    late = np.abs([th for t, th in thetas if t > released])
+    late, lines, launched = hold_through_composed_graph(
+        ros_env, monitor, tmp_path, ('--simavr', '--realtime-priority', '60'),
+        ('baud:=1000000', 'realtime_priority:=50'), 1000, 10.0)
     print(f'composed on the Mega image: max |theta| {late.max():.3f}, median of the last second '
           f'{np.median(late[-1000:]):.4f}; {lines[-2:]}')
     assert late.max() < 0.5 and np.median(late[-1000:]) < 0.05, (late.max(), lines, launched[-30:])

@@ -74,7 +74,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from furuta_bench.bags.bagread import friction_estimates, furuta_states, read_bag, wrench_torques  # noqa: E402
-from furuta_controller.controller_node import SPECS as CONTROLLER_SPECS  # noqa: E402
+from furuta_controller.ros_parameters import SPECS as CONTROLLER_SPECS  # noqa: E402
 
 #: [periods]; between the kills the controller's default (1000): a restarted node's start-up
 #: beside the loop can stall plant_sim and the estimator for 500 ms at 1 kHz, and a shorter hold

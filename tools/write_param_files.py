@@ -12,8 +12,8 @@ import yaml
 
 from furuta_bench.display.joint_state_node import SPECS as JOINT_STATES
 from furuta_bench.sequencer import BENCH_SPECS as BENCH
-from furuta_controller.controller_node import SPECS as CONTROLLER
 from furuta_controller.observer_node import SPECS as OBSERVER
+from furuta_controller.ros_parameters import SPECS as CONTROLLER
 from furuta_friction.ros_parameters import parameter_specs
 from furuta_hw_bridge.ros_parameters import SPECS as HW_BRIDGE
 from furuta_plant_sim.plant_sim_node import SPECS as PLANT_SIM

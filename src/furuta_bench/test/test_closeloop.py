@@ -30,6 +30,7 @@ def _departure(q: dict, label: str) -> float:
     ({'quadratic_drag': 2e-3}, 'quadratic_drag', ESTIMATOR, 'drag_nm_s2', 2e-3),
     ({'motor_gain_error': 0.15}, 'motor_gain_error', CONTROLLER, 'drive_gain', 1.15),
     ({'actuator_delay': 200}, 'input_delay', CONTROLLER, 'drive_lag_s', 0.02),
+    ({'drive_dead_band_nm': 3e-3}, 'drive_dead_band', CONTROLLER, 'drive_dead_band_nm', 3e-3),
 ])
 def test_the_loop_part_takes_the_effect_and_q11_comes_back_to_the_clean_plants(
         effects: dict, family: str, part: str, key: str, truth: float, tmp_path: pathlib.Path) -> None:
@@ -38,8 +39,9 @@ def test_the_loop_part_takes_the_effect_and_q11_comes_back_to_the_clean_plants(
     Measured (20 s cycles, benchmarks/bench_closeloop.py): Q11 over the clean plant's, zero/step/
     chirp, before → after: ripple +15.6/+3.6/+3.4 % → +0.1/+0.2/−0.1 %; drag +4.9/+1.5/+8.8 % →
     +0.2/0.0/+0.2 %; gain +15 % −2.1/−0.2/+0.5 % → −0.6/0.0/0.0 %; dead time 20 ms +7.6/−3.0/−2.6 %
-    → +1.8/+0.2/+0.2 %. Asserted on 10 s cycles: the family first, its size within 20 %, the
-    departure from the clean plant (:func:`_departure`) at least 2 % before and halved after.
+    → +1.8/+0.2/+0.2 %; dead band 3 mNm +28.9/−3.1/+9.2 % → 0.0/0.0/−0.3 %. Asserted on 10 s
+    cycles: the family first, its size within 20 %, the departure from the clean plant
+    (:func:`_departure`) at least 2 % before and halved after.
     """
     result = close_the_loop(effects=effects, out_dir=tmp_path, cycle_s=10.0)
     comp = result['extended_model']['compensation']

@@ -58,7 +58,7 @@ def test_the_estimate_scales_like_the_plants_friction(plant: dict, estimator: di
     """Friction in φ: the estimate's scale is the plant friction's scale at every φ."""
     ev, pv = PlantEffects(**plant).vector, FrictionParams(**estimator).vector
     np.testing.assert_allclose([fk.extended_estimate(0.01, p, 0.0, pv) for p in PHI],
-                               [0.01 * pk.friction_scale(p, 0.0, ev) for p in PHI], rtol=1e-14)
+                               [0.01 * pk.friction_scale(p, 0.0, 0.0, ev) for p in PHI], rtol=1e-14)
 
 
 def test_every_estimator_model_carries_the_extensions() -> None:
@@ -108,6 +108,40 @@ def test_drive_compensation_inverts_the_drive_below_its_lead(lag_s: float, gain:
     assert np.max(np.abs(before - u)[tail]) > 5 * np.max(np.abs(after - u)[tail])
 
 
+@pytest.mark.parametrize(('band_nm', 'lag_s', 'gain'),
+                         [(3e-3, 0.0, 1.0), (1e-3, 0.0, 0.9), (4e-3, 0.01, 1.0)])
+def test_drive_compensation_undoes_a_dead_band(band_nm: float, lag_s: float, gain: float) -> None:
+    """A drive that loses ``band_nm`` of every torque: corrected, a small command comes through.
+
+    A 5 mNm command at 1 Hz (the size of a balancing torque) through a drive with a dead band of
+    1-4 mNm loses 20-80 % of its amplitude and all of it near zero; corrected by the dead-zone
+    inverse (with the gain and lag corrections where the drive has those), it comes out as it
+    went in: to 1e-12 Nm without a lag; with one, its error a tenth of the uncorrected one's (the
+    inverse's jumps at the sign changes come through the lag rounded).
+    """
+    from furuta_plant_sim.kernels import dead_band
+
+    T = 1e-3
+    t = np.arange(0, 3.0, T)
+    u = 5e-3 * np.sin(2 * math.pi * t)
+    lag = FirstOrderLowPass(1 / (2 * math.pi * lag_s), T) if lag_s else None
+
+    def drive(c: float) -> float:
+        return dead_band(gain * (lag.step(c) if lag else c), band_nm)
+    comp = DriveCompensation(gain, lag_s, T, dead_band_nm=band_nm)
+    after = np.array([drive(comp.step(x)) for x in u])
+    lag = FirstOrderLowPass(1 / (2 * math.pi * lag_s), T) if lag_s else None
+    before = np.array([drive(x) for x in u])
+    tail = t > 1.0
+    assert np.max(np.abs(before - u)[tail]) >= 0.8 * band_nm
+    if lag_s:  # the correction's jumps at the sign changes pass the lag rounded
+        assert np.sqrt(np.mean((after - u)[tail] ** 2)) < 0.1 * np.sqrt(np.mean((before - u)[tail] ** 2))
+    else:
+        np.testing.assert_allclose(after, u, atol=1e-12)
+    with pytest.raises(FrictionParameterError, match='drive_dead_band_nm'):
+        DriveCompensation(1.0, 0.0, T, dead_band_nm=-1e-3)
+
+
 def test_drive_compensation_passes_through_by_default_and_refuses_bad_values() -> None:
     """Gain 1 and no lag change nothing; a gain <= 0, a negative lag or NaN are refused."""
     d = DriveCompensation(1.0, 0.0, 1e-3)
@@ -136,6 +170,7 @@ def _added(name: str, physical: dict) -> dict:
     (_added('viscous_friction', {'viscous_nm_s_per_rad': 2e-3}), ESTIMATOR,
      {'F_v_pos': 0.00223, 'F_v_neg': 0.00222}),
     (_added('motor_gain_error', {'gain_error': 0.15}), CONTROLLER, {'drive_gain': 1.15}),
+    (_added('drive_dead_band', {'dead_band_nm': 3e-3}), CONTROLLER, {'drive_dead_band_nm': 3e-3}),
     (_added('input_lag', {'lag_s': 0.01, 'coefficient': 1.0}), CONTROLLER, {'drive_lag_s': 0.01}),
     (_added('input_delay', {'delay_samples': 20, 'delay_s': 0.02, 'coefficient': 1.0}),
      CONTROLLER, {'drive_lag_s': 0.02}),

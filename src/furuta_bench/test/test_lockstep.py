@@ -60,8 +60,12 @@ def last_seconds(tape, seconds: float) -> np.ndarray:
      'effects.motor_emf_constant': 0.042, 'effects.motor_voltage_offset_v': 0.05,
      'effects.arm_spring_nm_per_rad': 2e-3},
     {'estimator.model': 'coulomb', 'effects.drive_dead_time_s': 2e-4},  # two whole periods
-    # a drive's dead band after its gain
+    # a drive's dead band after its gain; the same with the controller's inverse of it
     {'estimator.model': 'lugre', 'effects.drive_dead_band_nm': 2e-3, 'effects.motor_gain_error': 0.1},
+    {'estimator.model': 'lugre', 'effects.drive_dead_band_nm': 2e-3, 'controller.drive_dead_band_nm': 2e-3,
+     'controller.drive_lag_s': 0.005},
+    # an arm friction that changes with the pendulum's tilt
+    {'estimator.model': 'lugre_freidovich', 'effects.theta_friction_slope': 5.0},
     # the tanh Coulomb friction of an identified rig's plant file
     {'estimator.model': 'coulomb', 'effects.arm_friction_model': 'coulomb_tanh'},
     # the loop designed for another plant than the one that runs (observer model, LQ, limit)

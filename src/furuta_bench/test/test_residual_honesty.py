@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from furuta_bench.analysis import residual as rs
+from furuta_bench.analysis import residual_structure as st
 from furuta_bench.analysis import weakform as wf
 from furuta_bench.analysis.effect_checks import (
     LOCAL_WIDTH_SHARE,
@@ -129,15 +130,40 @@ def test_a_refused_family_is_said_in_the_text_and_the_json() -> None:
     assert f'refused friction_bump: {refused["reason"]}' in format_furuta(report)
 
 
-def test_the_structure_left_is_tested_against_the_command_too() -> None:
-    """φ, φ̇, θ, θ̇, u, sgn(u) and frequency on both rows; on the clean runs none flagged."""
+def test_the_structure_left_is_tested_against_the_command_time_and_friction_too() -> None:
+    """States, u, sgn(u), t, the residual × sgn φ̇ against φ, θ, t, and frequency; none flagged clean.
+
+    On the clean runs of this file. The false-flag rate per R² test is STRUCTURE_FALSE_RATE
+    (1e-3, from the test's null distribution); over the clean runs of 4 seeds at 1 kHz and
+    500 Hz with 4096- and 2048-count encoders (320 tests, benchmarks/bench_structure_false_rate.py)
+    none was flagged, the largest R² at 0.94 of its limit.
+    """
     fit, val = pair()
     report = wf.find_furuta([fit], [val], plant=PLANT)
+    signed = [st.signed_name(a) for a in ('φ', 'θ', 't')]
     for row in ('arm', 'pendulum'):
         structure = report['rows'][row]['structure']
-        assert [s['against'] for s in structure] == ['φ', 'φ̇', 'θ', 'θ̇', 'u', 'sgn(u)', 'frequency']
+        assert [s['against'] for s in structure] == ['φ', 'φ̇', 'θ', 'θ̇', 'u', 'sgn(u)', 't', *signed,
+                                                      'frequency']
         assert not any(s['flagged'] for s in structure), structure
+        assert all(s['noise_r2'] < s['noise_limit'] < 1 for s in structure if 'r2' in s)
     assert report['verdict'].endswith('no structure left above the noise')
+
+
+@pytest.mark.parametrize(('slope', 'decimate', 'seed'), [(3.0, 10, 0), (5.0, 10, 0), (5.0, 20, 1)])
+def test_a_friction_no_family_has_is_never_left_as_no_structure(slope: float, decimate: int,
+                                                                seed: int) -> None:
+    """The arm's friction × (1 + k_θ sin θ): no family of the registry has it; the verdict says where.
+
+    Measured: against θ of the residual × sgn φ̇, R² 0.44-0.82 against limits 0.37-0.65 (the
+    plain residual against θ stays under its limit: friction's sign averages it out), with a
+    spectral peak at 0.75 Hz at k_θ = 5, 1 kHz; nothing is added.
+    """
+    fit, val = pair(decimate=decimate, seed=seed, changes={'effects.theta_friction_slope': slope})
+    report = wf.find_furuta([fit], [val], plant=PLANT)
+    assert 'no structure left' not in report['verdict'], report['verdict']
+    assert f'the arm row against {st.signed_name("θ")}' in report['verdict'], report['verdict']
+    assert not report['added'], report['verdict']
 
 
 @pytest.mark.parametrize(('band_nm', 'decimate'), [(3e-3, 10), (4e-3, 10), (4e-3, 20)])
@@ -146,8 +172,8 @@ def test_a_dead_band_of_the_drive_is_found_as_a_dead_band(band_nm: float, decima
 
     Measured 3.16 mNm for 3 at 1 kHz, 4.18 and 4.29 for 4 at 1 kHz and 500 Hz. Not yet: 3 mNm
     at 500 Hz, 2 mNm at both rates and 1 mNm at 500 Hz come out as a motor gain of −7 to −12 %
-    (at 2 mNm, 1 kHz the band of 2.08 mNm lowers the held-out error by 47 %, the gain by 51 %),
-    which is what issue 40 still asks to tell apart.
+    (at 2 mNm, 1 kHz the band of 2.08 mNm lowers the held-out error by 47 %, the gain by 51 %):
+    not yet told apart.
     """
     fit, val = pair(decimate=decimate, changes={'effects.drive_dead_band_nm': band_nm})
     report = wf.find_furuta([fit], [val], plant=PLANT)

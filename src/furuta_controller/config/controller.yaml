@@ -14,6 +14,7 @@ controller:
     filter_hz: 0.0  # control-signal low-pass [Hz], 0 = off (250 on the device) [0.0 .. 100000.0]
     drive_gain: 1.0  # the drive gives drive_gain times its command: the command is divided by it (furuta residual: 1 + gain_error) [0.001 .. 1000.0]
     drive_lag_s: 0.0  # first-order lag of the drive [s], corrected by a lead (1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag) [0.0 .. 1.0]
+    drive_dead_band_nm: 0.0  # dead band b of the drive [Nm]: b sgn(u) added (furuta residual: drive_dead_band) [0.0 .. 10.0]
     swing_up: false  # energy swing-up with switch to LQ
     arm_limit: 0.0  # swing-up: arm travel limit ±arm_limit around the reference for a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad) [0.0 .. 10.0]
     stale_periods: 1000  # periods an input may be missing before the fault [1 .. 100000]

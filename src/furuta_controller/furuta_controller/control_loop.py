@@ -7,7 +7,7 @@ once everything the law needs for a stamp is in, computes the torque of section 
     M = controller(x − x_ref) + F_F,
 
 low-pass filtered (``filter_hz``, 0 = off), corrected for the drive (``drive_gain``,
-``drive_lag_s``: :class:`~furuta_controller.filters.DriveCompensation`) and clamped to
+``drive_lag_s``, ``drive_dead_band_nm``: :class:`~furuta_controller.filters.DriveCompensation`) and clamped to
 ±u_max/k_u; a non-finite input or output latches a fault
 (:class:`~furuta_controller.safety.FaultLatch`) and the torque is zero until it is cleared.
 The node only converts messages and publishes what this returns.
@@ -71,6 +71,7 @@ class ControllerSettings:
     drive_lag_s: float = 0.0
     arm_limit: float = 0.0
     wait_for_reference: bool = False
+    drive_dead_band_nm: float = 0.0
 
     @property
     def awaits_friction(self) -> bool:
@@ -88,13 +89,14 @@ def build_settings(v: dict) -> ControllerSettings:
     lq = design_lq(plant, kind=v['kind'], Q=np.diag(list(v['Q_diag'])), R=float(v['R']),
                    sample_time=float(v['sample_time']))
     drive = float(v.get('drive_gain', 1.0)), float(v.get('drive_lag_s', 0.0))
-    DriveCompensation(*drive, float(v['sample_time']))  # refuses a bad value by name
+    dead_band = float(v.get('drive_dead_band_nm', 0.0))
+    DriveCompensation(*drive, float(v['sample_time']), dead_band)  # refuses a bad value by name
     return ControllerSettings(lq, plant, tuple(bool(b) for b in v['observed']),
                               v['use_friction'], v['friction_sync'] == 'same_stamp',
                               float(v['filter_hz']), v['swing_up'],
                               int(v['stale_periods']), float(v['sample_time']), *drive,
                               float(v.get('arm_limit', 0.0)),
-                              v.get('reference_sync', 'latest') == 'same_stamp')
+                              v.get('reference_sync', 'latest') == 'same_stamp', dead_band)
 
 
 #: with reference_sync: same_stamp, references count as coming while one arrived this recently [s]
@@ -192,7 +194,8 @@ class StampedControlLoop:
             self._law = (SwingUpController(s.plant, s.lq, SwingUpParams(arm_limit=s.arm_limit))
                          if s.swing_up else s.lq)
             self._filter = FirstOrderLowPass(s.filter_hz, s.sample_time) if s.filter_hz else None
-            self._drive = DriveCompensation(s.drive_gain, s.drive_lag_s, s.sample_time)
+            self._drive = DriveCompensation(s.drive_gain, s.drive_lag_s, s.sample_time,
+                                            s.drive_dead_band_nm)
         if ns not in self._states['measured']:
             return None
         if not now and any(s.observed) and ns not in self._states['estimated']:

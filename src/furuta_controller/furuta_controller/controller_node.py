@@ -1,15 +1,16 @@
 """controller node: LQ (or swing-up with switch) plus the friction estimate -> /furuta/arm_torque.
 
 Per sample (:class:`~furuta_controller.control_loop.StampedControlLoop`) it waits for the state it
-feeds back (measured, or the observer's per ``observed``), with ``use_friction`` the estimate of
-that stamp (``friction_sync: latest``: the newest) and with ``reference_sync: same_stamp`` its
-reference, until the next state comes (then that one: ``late_samples``); then ``M = controller(x
-- x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction (``drive_gain``,
-``drive_lag_s``), clamp to ±u_max/k_u, published with the state's stamp. A NaN or infinite input,
-or an input waited for (measured state, observer's if fed back, estimate with same_stamp) silent
-for ``stale_periods`` periods or never received once its publisher matched, latches a fault naming
-it (:class:`~furuta_controller.safety.InputWatchdog`): zero output until ``~/clear_fault``;
-``~/emergency_stop`` latches a stop alike. /furuta/status at 10 Hz: ``phase``, ``references_received``.
+feeds back (measured, or the observer's per ``observed``), the estimate of that stamp with
+``use_friction`` (``friction_sync: latest``: the newest), its reference with ``reference_sync:
+same_stamp``, until the next state comes (then that one: ``late_samples``); then ``M =
+controller(x - x_ref) + F_F`` (section 3.1.3), low-pass (``filter_hz``), drive correction
+(``drive_gain``, ``drive_lag_s``, ``drive_dead_band_nm``), clamp to ±u_max/k_u, published with the
+state's stamp. A NaN or infinite input, or an input waited for (measured state, observer's if
+fed back, estimate with same_stamp) silent for ``stale_periods`` periods or never received once
+its publisher matched, latches a fault naming it (:class:`~furuta_controller.safety.InputWatchdog`):
+zero output until ``~/clear_fault``; ``~/emergency_stop`` latches a stop alike. /furuta/status at
+10 Hz: ``phase``, ``references_received``. Parameters: :mod:`furuta_controller.ros_parameters`.
 """
 
 from __future__ import annotations
@@ -19,10 +20,8 @@ from std_srvs.srv import Trigger
 
 from furuta_ros_support.ros_plumbing import (
     CONTRACT_QOS,
-    REALTIME_PRIORITY,
     NodeClock,
     ParameterSnapshot,
-    ParamSpec,
     StatusPublisher,
     TorquePublisher,
     spin,
@@ -30,34 +29,8 @@ from furuta_ros_support.ros_plumbing import (
 )
 
 from .control_loop import StampedControlLoop, build_settings, load_kernels
+from .ros_parameters import SPECS
 from .safety import InputWatchdog, latch_stale
-
-SPECS = [
-    ParamSpec('kind', 'discrete', 'LQ design', choices=('discrete', 'continuous')),
-    ParamSpec('sample_time', 1e-3, 'controller period T [s] (the graph period)', 1e-5, 1.0),
-    ParamSpec('Q_diag', [100.0, 1.0, 1 / 0.09, 0.25], 'LQ state weights (Table C.2)'),
-    ParamSpec('R', 5000.0, 'LQ input weight (Table C.2)', 1e-9, 1e12),
-    ParamSpec('observed', [False] * 4, 'per state, feed back the observer estimate (B.2.3)', read_only=True),
-    ParamSpec('use_friction', True, 'add the friction estimate to the torque'),
-    ParamSpec('friction_sync', 'same_stamp', 'same_stamp: wait for the estimate of this state '
-              '(exact, as the lockstep runner); latest: use the newest estimate, at most a period '
-              'old (one hop less in real time)', choices=('same_stamp', 'latest')),
-    ParamSpec('reference_sync', 'latest', 'same_stamp: wait for the reference of this state while '
-              'references come (lockstep: exact); latest: the newest', choices=('same_stamp', 'latest')),
-    ParamSpec('filter_hz', 0.0, 'control-signal low-pass [Hz], 0 = off (250 on the device)', 0.0, 1e5),
-    ParamSpec('drive_gain', 1.0, 'the drive gives drive_gain times its command: the command is '
-              'divided by it (furuta residual: 1 + gain_error)', 1e-3, 1e3),
-    ParamSpec('drive_lag_s', 0.0, 'first-order lag of the drive [s], corrected by a lead '
-              '(1 + τs/(1 + τs/4)); 0 = off (furuta residual: input_lag)', 0.0, 1.0),
-    ParamSpec('swing_up', False, 'energy swing-up with switch to LQ'),
-    ParamSpec('arm_limit', 0.0, 'swing-up: arm travel limit ±arm_limit around the reference for '
-              'a cabled rig [rad], 0 = none (docs/swing_up.md: held from 0.8 rad)', 0.0, 10.0),
-    ParamSpec('stale_periods', 1000, 'periods an input may be missing before the fault', 1, 100000),
-    ParamSpec('params_file', '', "plant_sim's parameters file: LQ, swing-up for it", read_only=True),
-    ParamSpec('k_u', 10.96, 'voltage constant [V/Nm] (section 4.1; params_file may set it)', 1e-6, 1e6),
-    ParamSpec('u_max', 10.0, 'voltage limit at the socket [V] (params_file may set it)', 0.0, 10.0),
-    REALTIME_PRIORITY,
-]
 
 #: states before the staleness watchdog arms; its timer's interval [s] (one at the loop rate competes)
 ARM_AFTER_STATES, WATCHDOG_S = 100, 0.01
@@ -139,9 +112,9 @@ class ControllerNode(Node):
     def _publish_status(self) -> None:
         loop, dog = self.loop, self._inputs
         self._status.publish(self.latch.listed, {
-            'fault_latched': str(self.latch.active).lower(), 'phase': loop.phase,
-            'late_samples': str(loop.late_samples), 'references_received': str(loop.references_received),
-            'own_stalls': str(dog.check.own_stalls),
+            'fault_latched': str(self.latch.active).lower(), 'phase': loop.phase, 'own_stalls':
+            str(dog.check.own_stalls), 'late_samples': str(loop.late_samples), 'references_received':
+            str(loop.references_received),
             'longest_state_gap_ms': f'{dog.longest_gap_ns.get("/furuta/measured_state", 0) * 1e-6:.1f}'})
 
 

@@ -55,12 +55,13 @@ class FirstOrderLowPass:
 
 
 class DriveCompensation:
-    """The command's correction for the drive the residual search measured: a gain and a lag.
+    """The command's correction for the drive the residual search measured: a gain, a lag, a dead band.
 
-    A drive that gives ``g`` times its command through a first-order lag τ (``furuta residual``'s
-    ``motor_gain_error`` ``e = g − 1`` and ``input_lag`` τ) gets ``(1 + τ s/(1 + τ s/N)) u / g``
-    (kernels.drive_compensation_step, N = kernels.LEAD_RATIO). ``gain = 1, lag_s = 0`` (default)
-    passes the command through.
+    A drive that gives ``g`` times its command through a first-order lag τ and loses a dead band
+    b of it (``furuta residual``'s ``motor_gain_error`` ``e = g − 1``, ``input_lag`` τ,
+    ``drive_dead_band`` b) gets ``(1 + τ s/(1 + τ s/N)) (u + b sgn u) / g``
+    (kernels.drive_compensation_step, N = kernels.LEAD_RATIO). ``gain = 1, lag_s = 0,
+    dead_band_nm = 0`` (default) passes the command through.
 
     Parameters
     ----------
@@ -70,22 +71,27 @@ class DriveCompensation:
         τ [s], >= 0.
     sample_time : float
         T [s], > 0.
+    dead_band_nm : float
+        b [Nm], >= 0.
     """
 
-    def __init__(self, gain: float, lag_s: float, sample_time: float) -> None:
+    def __init__(self, gain: float, lag_s: float, sample_time: float, dead_band_nm: float = 0.0) -> None:
         for name, value, lo in (('drive_gain', gain, 0.0), ('drive_lag_s', lag_s, None),
-                                ('sample_time', sample_time, 0.0)):
+                                ('sample_time', sample_time, 0.0),
+                                ('drive_dead_band_nm', dead_band_nm, None)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)
                     and (value > lo if lo is not None else value >= 0)):
                 raise FrictionParameterError(name, value, 'must be a finite number '
                                              + ('> 0' if lo is not None else '>= 0'))
         self.gain = float(gain)
+        self.dead_band = float(dead_band_nm)
         self.ratio, self.alpha = drive_lead(lag_s, sample_time)
         self._state = np.zeros(2)
 
     def step(self, u: float) -> float:
         """The command for the torque ``u`` [Nm]."""
-        return drive_compensation_step(self._state, float(u), self.alpha, self.ratio, self.gain)
+        return drive_compensation_step(self._state, float(u), self.alpha, self.ratio, self.gain,
+                                       self.dead_band)
 
 
 def drive_lead(lag_s: float, sample_time: float) -> tuple[float, float]:

@@ -38,15 +38,20 @@ LEAD_RATIO = 4.0
 
 @njit
 def drive_compensation_step(state: np.ndarray, u: float, alpha: float, ratio: float,
-                            gain: float) -> float:
-    """The command that makes a drive of gain ``gain`` and first-order lag τ give ``u`` [Nm].
+                            gain: float, dead_band: float) -> float:
+    """The command that makes a drive of gain ``gain``, first-order lag τ and dead band b give ``u`` [Nm].
 
-    ``u_c = (u + N (u − w)) / g`` with ``w`` the input low-passed at time constant τ/N
-    (``alpha = exp(−N T / τ)``): ``u_c = (1 + τ s / (1 + τ s / N)) u / g``, the drive's inverse
-    ``(1 + τ s) / g`` up to N/(2π τ) Hz. ``state`` is (w, unused); ``ratio`` 0
-    (no lag) passes ``u / g`` through. ``w`` starts at 0, where the drive starts: the first
-    command is boosted as the drive's own lag needs.
+    ``v = u + b sgn(u)`` undoes the dead band (a drive that loses b of every torque, and all of
+    one within ±b, gives u for v: the dead-zone inverse); then ``u_c = (v + N (v − w)) / g`` with
+    ``w`` v low-passed at time constant τ/N (``alpha = exp(−N T / τ)``): ``u_c = (1 + τ s /
+    (1 + τ s / N)) v / g``, the drive's inverse ``(1 + τ s) / g`` up to N/(2π τ) Hz. ``state``
+    is (w, unused); ``ratio`` 0 (no lag) passes ``v / g`` through. ``w`` starts at 0, where the
+    drive starts: the first command is boosted as the drive's own lag needs.
     """
+    if u > 0.0:
+        u += dead_band
+    elif u < 0.0:
+        u -= dead_band
     state[0] = alpha * state[0] + (1.0 - alpha) * u
     return (u + ratio * (u - state[0])) / gain
 

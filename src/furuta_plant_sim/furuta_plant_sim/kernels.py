@@ -35,8 +35,8 @@ N_PLANT_STATE = 7
 (POS_AMPLITUDE, POS_HARMONIC, POS_PHASE, DRIFT_RATE, PEND_VISCOUS, PEND_COULOMB, PEND_WIDTH,
  RES_OMEGA, RES_ZETA, RES_GAIN, FRICTION_ON, RIPPLE_AMPLITUDE, RIPPLE_HARMONIC, RIPPLE_PHASE,
  BUMP_AMPLITUDE, BUMP_CENTER, BUMP_WIDTH, QUADRATIC_DRAG, BACK_EMF_DAMPING, STEP_TIME,
- STEP_FACTOR, ARM_SPRING, DRIVE_OFFSET_TORQUE) = range(23)
-N_EFFECTS = 23
+ STEP_FACTOR, ARM_SPRING, DRIVE_OFFSET_TORQUE, THETA_FRICTION) = range(24)
+N_EFFECTS = 24
 
 
 @njit
@@ -69,15 +69,19 @@ def quantize(x: float, q: float) -> float:
 
 
 @njit
-def friction_scale(phi: float, t: float, ev: np.ndarray) -> float:
+def friction_scale(phi: float, theta: float, t: float, ev: np.ndarray) -> float:
     """Multiplier of the plant's arm friction: position terms, slow drift and a step in time.
 
-    ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t) c(t)``: section 4.2.1 (friction varies with φ,
-    as a harmonic and as a local spot b of :func:`furuta_friction.kernels.raised_cosine_bump`) and
-    section 3.2.1 (friction changes with operation time: a drift r, and c(t) = 1 before
-    ``friction_step_time``, ``friction_step_factor`` from then on).
+    ``(1 + A cos(n φ + ψ)) (1 + a_b b(φ)) (1 + r t) c(t) max(0, 1 + k_θ sin θ)``: section 4.2.1
+    (friction varies with φ, as a harmonic and as a local spot b of
+    :func:`furuta_friction.kernels.raised_cosine_bump`), section 3.2.1 (friction changes with
+    operation time: a drift r, and c(t) = 1 before ``friction_step_time``,
+    ``friction_step_factor`` from then on), and with the pendulum's tilt (the moment the bob
+    puts on the arm's bearing as it leans, which changes the bearing's load).
     """
     scale = 1.0 + ev[DRIFT_RATE] * t
+    if ev[THETA_FRICTION] != 0.0:
+        scale *= max(0.0, 1.0 + ev[THETA_FRICTION] * math.sin(theta))
     if t >= ev[STEP_TIME]:
         scale *= ev[STEP_FACTOR]
     if ev[POS_AMPLITUDE] != 0.0:
@@ -122,8 +126,8 @@ def arm_friction(y: np.ndarray, t: float, fv: np.ndarray, ev: np.ndarray) -> flo
     if ev[FRICTION_ON] == FRICTION_OFF:
         return 0.0
     if ev[FRICTION_ON] == FRICTION_COULOMB_TANH:
-        return friction_scale(y[PHI], t, ev) * coulomb_tanh_force(y[PHI_DOT], fv)
-    return friction_scale(y[PHI], t, ev) * fk.lugre_force(y[Z_F], y[PHI_DOT], fv, 0.0)
+        return friction_scale(y[PHI], y[THETA], t, ev) * coulomb_tanh_force(y[PHI_DOT], fv)
+    return friction_scale(y[PHI], y[THETA], t, ev) * fk.lugre_force(y[Z_F], y[PHI_DOT], fv, 0.0)
 
 
 @njit
@@ -146,11 +150,11 @@ def plant_rhs(y: np.ndarray, t: float, motor_torque: float, dv: np.ndarray, fv: 
     out[Z_F] = 0.0
     if ev[FRICTION_ON] == FRICTION_LUGRE:
         rate = v - abs(v) / fk.stribeck_level(v, fv) * y[Z_F]          # eq. 3.12 / σ0
-        friction = friction_scale(y[PHI], t, ev) * (
+        friction = friction_scale(y[PHI], y[THETA], t, ev) * (
             y[Z_F] + fk.damping(v, fv) * rate + fk.viscous(v, fv))     # eq. 3.13
         out[Z_F] = fv[fk.SIGMA_0] * rate
     elif ev[FRICTION_ON] == FRICTION_COULOMB_TANH:
-        friction = friction_scale(y[PHI], t, ev) * coulomb_tanh_force(v, fv)
+        friction = friction_scale(y[PHI], y[THETA], t, ev) * coulomb_tanh_force(v, fv)
     phi_ddot, theta_ddot = accelerations(v, y[THETA], y[THETA_DOT],
                                          motor_torque - friction + arm_extra_torque(y[PHI], v, ev),
                                          pendulum_joint_friction(y[THETA_DOT], ev), dv)

@@ -98,6 +98,10 @@ class PlantEffects:
         torque over its span).
     arm_spring_nm_per_rad : float
         k_s of a spring on the arm about φ = 0, torque ``−k_s φ`` [Nm/rad] (a rig's encoder cable).
+    theta_friction_slope : float
+        k_θ: the arm's friction times ``max(0, 1 + k_θ sin θ)`` [-] (the pendulum's tilt loading
+        the arm's bearing); no family of the residual search has it, so the tests use it as an
+        effect the search was never told about.
     drive_dead_band_nm : float
         A dead band b of the drive [Nm]: the torque it applies is ``a − clip(a, −b, b)`` of the
         torque a it is asked for (after its gain), as an H-bridge that needs a minimum duty
@@ -136,6 +140,7 @@ class PlantEffects:
     drive_dead_time_s: float = 0.0
     arm_spring_nm_per_rad: float = 0.0
     drive_dead_band_nm: float = 0.0
+    theta_friction_slope: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values the plant cannot use, naming the field."""
@@ -198,7 +203,7 @@ class PlantEffects:
             self.ripple_phase, self.friction_bump_amplitude, self.friction_bump_center,
             self.friction_bump_width, self.quadratic_drag, self.back_emf_damping,
             self.friction_step_time, self.friction_step_factor, self.arm_spring_nm_per_rad,
-            self.drive_offset_torque])
+            self.drive_offset_torque, self.theta_friction_slope])
 
     @property
     def back_emf_damping(self) -> float:

@@ -1,4 +1,4 @@
-"""A rig's drive in the plant: dead time, voltage offset and an arm spring (docs/rig_identification.md).
+"""A rig's drive in the plant: dead time, voltage offset, an arm spring, a tilt-dependent friction.
 
 The terms a rig's identified plant file carries in ``effects:``; FurutaPlant (plant_sim, the
 lockstep runner, the emulated devices) simulates them. No ROS.
@@ -131,3 +131,19 @@ def test_the_tanh_coulomb_arm_friction_is_the_identified_rigs(v: float) -> None:
     assert lugre.advance(0.0, 0.002) > 50 or abs(v) < 0.05
     with pytest.raises(PlantParameterError, match='arm_friction_model'):
         PlantEffects(arm_friction_model='tanh')
+
+
+@pytest.mark.parametrize('theta', [0.0, 0.08, -0.08, 0.3])
+def test_a_tilt_dependent_arm_friction_scales_the_friction_by_one_plus_k_sin_theta(theta: float) -> None:
+    """theta_friction_slope k: the arm's friction times max(0, 1 + k sin θ), at any sliding state.
+
+    The same plant without it, its friction scaled by hand, at θ = 0 (unchanged), ±0.08 rad
+    (±40 % at k = 5) and 0.3 rad (the factor clamped at zero for k = −5).
+    """
+    for k in (5.0, -5.0):
+        x0 = (0.1, 0.4, theta, 0.0)
+        plain = FurutaPlant(FurutaParams(), FrictionParams(), PlantEffects(), x0=x0)
+        tilted = FurutaPlant(FurutaParams(), FrictionParams(), PlantEffects(theta_friction_slope=k), x0=x0)
+        np.testing.assert_allclose(tilted.arm_friction(), max(0.0, 1.0 + k * math.sin(theta))
+                                   * plain.arm_friction(), rtol=1e-12, atol=1e-15)
+    assert plain.arm_friction() != 0.0

@@ -9,7 +9,7 @@ nodes that compensate what was found, as one ROS 2 parameters file (``--model-ou
   model's, viscous friction (or a voltage-driven motor's back-EMF);
 * ``controller``: the drive, corrected on the command (furuta_controller.filters.DriveCompensation):
   a gain error (``drive_gain``), a lag or a dead time (``drive_lag_s``, a dead time taken as the
-  lag of the same length);
+  lag of the same length), a dead band (``drive_dead_band_nm``, its inverse b sgn(u) added);
 * not compensated, with the reason: pendulum-joint friction (no actuator on that joint), a slow
   drift of the friction (a fixed model cannot follow it), an offset or a spring of the arm.
 
@@ -38,8 +38,6 @@ REASONS = {
                       'adapts its levels online would',
     'constant_offset': 'no loop parameter carries a constant arm torque',
     'position_spring': 'no loop parameter carries a spring of the arm',
-    'drive_dead_band': 'no loop parameter carries a dead band of the drive yet (an inverse, '
-                       'b sgn(u) added to the command, would)',
 }
 
 
@@ -80,6 +78,8 @@ def _controller_values(name: str, ph: dict) -> dict:
         return {'drive_lag_s': float(ph['lag_s'])}
     if name == 'input_delay' and math.isfinite(ph.get('delay_s', math.nan)):
         return {'drive_lag_s': float(ph['delay_s'])}
+    if name == 'drive_dead_band':
+        return {'drive_dead_band_nm': float(ph['dead_band_nm'])}
     return {}
 
 

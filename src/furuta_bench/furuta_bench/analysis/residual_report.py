@@ -14,7 +14,7 @@ import pathlib
 
 import numpy as np
 
-from furuta_bench.analysis import weakform as wf
+from furuta_bench.analysis import residual_structure as st
 
 
 def format_param(p: float | tuple | None) -> str:
@@ -75,7 +75,8 @@ def format_furuta(report: dict) -> str:
         lines += [f'  refused {r["effect"]}: {r["reason"]}; searched again without it'
                   for r in rep.get('refused', [])]
         for s in rep['structure']:
-            what = f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f})' if 'r2' in s else \
+            what = (f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f}, limit {s["noise_limit"]:.3f})'
+                    if 'r2' in s else None) or \
                 f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median'
             lines.append(f'    residual against {s["against"]}: {what}'
                          + ('  <- structure' if s['flagged'] else ''))
@@ -91,18 +92,25 @@ def plot_furuta(report: dict, out_dir: str) -> list[str]:
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = report['rows']
-    columns = 2 + len(wf.STRUCTURE_AXES)  # time, each axis, frequency
+    # time, each axis but time, the residual × sgn φ̇ against the friction-signed axes, frequency
+    columns = 1 + len(st.STRUCTURE_AXES) + len(st.FRICTION_SIGNED_AXES)
     fig, ax = plt.subplots(len(rows), columns, figsize=(3.7 * columns, 4 * len(rows)), squeeze=False)
     for i, (row, rep) in enumerate(rows.items()):
         segs = rep['segments']
-        axes = {'t [s]': np.concatenate([s.t for s in segs]) - segs[0].t[0]}
-        for name, x in wf.structure_axes(segs).items():
-            unit = wf.STRUCTURE_AXES[name][1]
-            axes[f'{name} [{unit}]' if unit else name] = x
+        means = st.structure_axes(segs)
+        axes = {'t [s]': (np.concatenate([s.t for s in segs]) - segs[0].t[0], False)}
+        for name, x in means.items():
+            unit = st.STRUCTURE_AXES[name][1]
+            if name != 't':
+                axes[f'{name} [{unit}]' if unit else name] = (x, False)
+        for name in st.FRICTION_SIGNED_AXES:
+            axes[f'{name}, residual × sgn φ̇' if name != 't' else 't [s], residual × sgn φ̇'] = (
+                means[name], True)
+        sign = np.sign(means['φ̇'])
         stride = float(np.median(np.diff(segs[0].t)))
         for r, name in ((rep['residual_before'], 'before'), (rep['residual_after'], 'after')):
-            for j, x in enumerate(axes.values()):
-                ax[i, j].plot(x, r * 1e3, '.', ms=2, label=name)
+            for j, (x, signed) in enumerate(axes.values()):
+                ax[i, j].plot(x, (r * sign if signed else r) * 1e3, '.', ms=2, label=name)
             f, p = sps.welch(r, fs=1 / stride, nperseg=min(len(r), 256))
             ax[i, columns - 1].loglog(f[1:], p[1:], label=name)
         for j, label in enumerate([*axes, 'f [Hz]']):

@@ -35,11 +35,12 @@ import pathlib
 
 import numpy as np
 import yaml
-from scipy import signal, sparse
+from scipy import sparse
 
 from furuta_bench.analysis import residual as rs
 from furuta_bench.analysis.dataio import DataError, Run
 from furuta_bench.analysis.effect_checks import refusal, resolvable_harmonics
+from furuta_bench.analysis.residual_structure import remaining_structure
 from furuta_friction import lugre
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams, PlantParameterError
@@ -465,60 +466,6 @@ def _set_fitted_friction_shape(fit_arm: list[WeakSegment], segs: list[WeakSegmen
         signals['friction_shape'] = np.where(v > 0, fc_p + fv_p * vc, 0.0) + \
             np.where(v < 0, -fc_n + fv_n * vc, 0.0)
     return {'F_c_pos': fc_p, 'F_c_neg': fc_n}
-
-
-#: what a held-out residual is tested against: the states, and the command, where a drive's
-#: nonlinearity (a dead band, a saturation) shows; name -> (signal, unit, input-based)
-STRUCTURE_AXES = {'φ': ('phi', 'rad', False), 'φ̇': ('vel', 'rad/s', False),
-                  'θ': ('theta', 'rad', False), 'θ̇': ('theta_dot', 'rad/s', False),
-                  'u': ('u', 'Nm', True), 'sgn(u)': ('u', '', True)}
-
-
-def structure_axes(segs: list[WeakSegment]) -> dict[str, np.ndarray]:
-    """Each axis of :data:`STRUCTURE_AXES` as the windows' means, in the residual's order."""
-    out = {}
-    for name, (key, _, input_based) in STRUCTURE_AXES.items():
-        x = [s.signals[key] for s in segs]
-        if name == 'sgn(u)':
-            x = [np.sign(v) for v in x]
-        out[name] = np.concatenate([s.project(v, input_based=input_based).ravel()
-                                    for s, v in zip(segs, x, strict=True)])
-    return out
-
-
-def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 10) -> list[dict]:
-    """Where a held-out residual still depends on the state, the command or frequency.
-
-    Against each of φ, φ̇, θ, θ̇, u and sgn(u) (window means, :func:`structure_axes`): the share
-    of the residual's variance explained by its means over ``bins`` quantile bins (R²), flagged
-    where it exceeds both 0.05 and four times what independent noise would give,
-    ``(bins − 1) / n_eff`` with n_eff the windows over the residual's correlation length.
-    Against frequency: the strongest peak of its spectrum, flagged where it stands 30 times
-    above the median level.
-    """
-    n_eff = max(len(r) / rs.correlation_length(r), 1.0)
-    means = structure_axes(segs)
-    out = []
-    var = float(np.var(r))
-    for name, x in means.items():
-        edges = np.unique(np.quantile(x, np.linspace(0, 1, bins + 1)))
-        if len(edges) < 3 or var == 0:
-            continue
-        b = np.clip(np.searchsorted(edges, x, side='right') - 1, 0, len(edges) - 2)
-        counts = np.bincount(b, minlength=len(edges) - 1)
-        mean_b = np.bincount(b, weights=r, minlength=len(edges) - 1) / np.maximum(counts, 1)
-        r2 = float(np.sum(counts * (mean_b - r.mean()) ** 2) / (len(r) * var))
-        floor = (len(edges) - 2) / n_eff
-        out.append({'against': name, 'r2': r2, 'noise_r2': floor,
-                    'flagged': bool(r2 > max(0.05, 4 * floor))})
-    stride = float(np.median(np.diff(segs[0].t))) if len(segs[0].t) > 1 else 1.0
-    if len(r) >= 64:
-        f, p = signal.welch(r - r.mean(), fs=1 / stride, nperseg=min(len(r), 256))
-        k = int(np.argmax(p[1:])) + 1
-        ratio = float(p[k] / max(np.median(p[1:]), 1e-300))
-        out.append({'against': 'frequency', 'peak_hz': float(f[k]), 'peak_ratio': ratio,
-                    'flagged': bool(ratio > 30)})
-    return out
 
 
 def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: FurutaParams,

@@ -249,7 +249,8 @@ def _run_compiled(n: int, T: float, y: np.ndarray, dv: np.ndarray, dv_model: np.
         # 5. command
         u_filtered = filter_alpha * u_filtered + (1.0 - filter_alpha) * (u_ctrl + friction
                                                                          + dither[k])
-        command = ck.drive_compensation_step(drive_state, u_filtered, drive[0], drive[1], drive[2])
+        command = ck.drive_compensation_step(drive_state, u_filtered, drive[0], drive[1], drive[2],
+                                             drive[3])
         command = max(-torque_limit, min(torque_limit, command))
         # record before the states move on
         for i in range(4):
@@ -316,7 +317,7 @@ def command_limit(s: Scenario) -> float:
 
 def _drive_vector(s: Scenario) -> np.ndarray:
     ratio, alpha = drive_lead(s.controller.drive_lag_s, s.sample_time)
-    return np.array([alpha, ratio, s.controller.drive_gain])
+    return np.array([alpha, ratio, s.controller.drive_gain, s.controller.drive_dead_band_nm])
 
 
 def _simulate_compiled(s: Scenario, xref: np.ndarray) -> Tape:
@@ -361,7 +362,8 @@ class LoopCommand:
         self.estimator = make_estimator(s.estimator.model, s.estimator.params, T)
         self.command_filter = (FirstOrderLowPass(s.controller.filter_hz, T)
                                if s.controller.filter_hz > 0 else None)
-        self.drive = DriveCompensation(s.controller.drive_gain, s.controller.drive_lag_s, T)
+        self.drive = DriveCompensation(s.controller.drive_gain, s.controller.drive_lag_s, T,
+                                       s.controller.drive_dead_band_nm)
         self.observed = np.array(s.controller.observed_mask)
         self.limit = command_limit(s)
         self.swing_up = s.controller.swing_up

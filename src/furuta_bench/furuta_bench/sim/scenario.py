@@ -168,10 +168,11 @@ class ControllerSpec:
         loop excited for identification (chapter 4) without changing the reference.
     dither_period : float
         Clock of the dither: each level is held this long [s].
-    drive_gain, drive_lag_s : float
-        The drive as the loop believes it to be: its gain g [-] and first-order lag τ [s]; the
-        command is corrected by ``(1 + τ s/(1 + τ s/4)) / g`` after the low-pass
-        (furuta_controller.filters.DriveCompensation). 1 and 0 (default) are no correction.
+    drive_gain, drive_lag_s, drive_dead_band_nm : float
+        The drive as the loop believes it to be: its gain g [-], first-order lag τ [s] and dead
+        band b [Nm]; the command u is corrected to ``(1 + τ s/(1 + τ s/4)) (u + b sgn u) / g``
+        after the low-pass (furuta_controller.filters.DriveCompensation). 1, 0 and 0 (default)
+        are no correction.
     """
 
     kind: str = 'discrete'
@@ -186,6 +187,7 @@ class ControllerSpec:
     dither_period: float = 0.01
     drive_gain: float = 1.0
     drive_lag_s: float = 0.0
+    drive_dead_band_nm: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate and resolve ``observed``."""
@@ -198,6 +200,7 @@ class ControllerSpec:
         _finite('controller.dither_period', self.dither_period, positive=True)
         _finite('controller.drive_gain', self.drive_gain, positive=True)
         _finite('controller.drive_lag_s', self.drive_lag_s, non_negative=True)
+        _finite('controller.drive_dead_band_nm', self.drive_dead_band_nm, non_negative=True)
         _finite('controller.arm_limit', self.arm_limit, non_negative=True)
         if self.feedback not in ('state', 'observer'):
             raise ScenarioError('controller.feedback', self.feedback, "must be 'state' or 'observer'")
