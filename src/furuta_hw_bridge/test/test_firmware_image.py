@@ -93,6 +93,21 @@ class ImageBench:
         self.sensor.update((f.seq, f) for f in sensor_frames(frames))
         return duty, enabled, frames
 
+    def settle(self) -> list:
+        """The frames still on their way through the pty: read until 50 ms pass without a byte."""
+        frames, quiet_since = [], time.monotonic()
+        while time.monotonic() - quiet_since < 0.05:
+            time.sleep(0.005)
+            try:
+                data = os.read(self.fd, 1 << 16)
+            except BlockingIOError:
+                continue
+            self.raw += data
+            frames += self.parser.feed(data)
+            quiet_since = time.monotonic()
+        self.sensor.update((f.seq, f) for f in sensor_frames(frames))
+        return frames
+
     def close(self) -> str:
         """Close the port and stop the board; its report."""
         os.close(self.fd)
@@ -126,6 +141,7 @@ def encoder_tracking(harness: str, image: str, tmp_path: pathlib.Path, seed: int
             arm, pendulum = counts[-1]
             counts.append((arm + rng.randint(-20, 20), pendulum + rng.randint(-15, 15)))
             frames += sensor_frames(bench.period(*counts[-1])[2])
+        frames += sensor_frames(bench.settle())
         raw, parser = bench.raw, bench.parser
     finally:
         bench.close()
@@ -159,7 +175,7 @@ def test_the_image_sends_frames_py_frames_with_the_counts_of_its_encoder_pins(
     decoding and the 32-bit counters of the board layer, on the 8-bit core.
     """
     frames, counts = encoder_tracking(*board, tmp_path)
-    assert [f.seq for f in frames] == list(range(len(frames))) and len(frames) >= 398
+    assert [f.seq for f in frames] == list(range(len(frames))) and len(frames) >= 400
     steps = np.diff([f.device_time_us for f in frames])
     assert np.all(np.abs(steps - 1000) <= 60), steps
     assert tracking_errors(frames, counts, config_h()['kPendulumCountsPerRev'] // 2) == []
@@ -174,7 +190,7 @@ def test_the_image_says_what_it_is_and_reads_theta_pi_hanging(board: tuple[str, 
     try:
         bench.period()
         bench.send(InfoRequestFrame().encode())
-        frames = bench.period()[2] + bench.period()[2]
+        frames = bench.period()[2] + bench.period()[2] + bench.settle()
     finally:
         bench.close()
     info = [f for f in frames if isinstance(f, InfoFrame)]
@@ -211,9 +227,11 @@ def test_the_image_watchdog_drives_through_period_n_and_flags_from_n_plus_1(
         assert (duty, enabled) == (0.0, False)
         bench.send(VoltageCommandFrame(1, 6000).encode())
         outputs = [bench.period() for _ in range(n + 6)]
+        late = bench.settle()
     finally:
         report = bench.close()
-    flags = [bool(f.flags & FLAG_WATCHDOG) for _, _, fs in outputs for f in sensor_frames(fs)]
+    flags = [bool(f.flags & FLAG_WATCHDOG) for fs in [*(o[2] for o in outputs), late]
+             for f in sensor_frames(fs)]
     first = flags.index(False)
     assert flags[first:] == [False] * n + [True] * (len(flags) - first - n), flags
     drive = [(round(d, 4), e) for d, e, _ in outputs]
@@ -247,7 +265,8 @@ def test_the_image_estop_zeroes_at_once_and_only_a_new_command_drives_again(
         assert bench.period()[0] == pytest.approx(-10.0 / supply_v, abs=1.5e-3)  # PWM steps of 1/400
         bench.send(VoltageCommandFrame(5, 6000, flags=0).encode())
         assert bench.period()[1] is False
-        bench.period()  # the last frames out
+        bench.period()
+        bench.settle()
     finally:
         bench.close()
     assert bench.sensor[pressed - 1].flags == 0 and bench.sensor[pressed].flags & FLAG_ESTOP
