@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -291,7 +292,11 @@ def test_record_play_record_round_trip_keeps_every_message(
     """Record, play, record again: every message kept.
 
     A `furuta sim` bag played and recorded again: every message of every topic, byte for byte and
-    in order; the recorded timing is kept within scheduling jitter.
+    in order; the recorded timing is kept within scheduling jitter, and its span within 0.1 s
+    plus what the player reports it fell behind the bag's timing. The writer and the recorder's
+    readers are reliable with their whole history kept, so a recorder that stalls holds the
+    player back (nothing is lost) and the stall shows in the span: a loaded CI run recorded 3.01 s
+    for the bag's 2.00 s.
     """
     src = bagio.write_tape(simulate(scenario=Scenario(duration=2.0).with_changes(**{
         'estimator.model': 'lugre_freidovich', 'cycle.kind': 'chirp'})), tmp_path / 'src', decimate=10)
@@ -300,6 +305,9 @@ def test_record_play_record_round_trip_keeps_every_message(
         rec = start_recorder(graph, out)  # the whole contract
         player = graph.start_tool('furuta_bench', 'player', str(src), '--wait', '20')
         assert player.wait(timeout=120) == 0, player.stdout.read()
+        report = player.stdout.read()
+        behind = re.search(r'latest ([\d.]+) ms behind the recorded timing', report)
+        assert behind, report
         time.sleep(1.0)
         os.killpg(rec.pid, signal.SIGINT)
         assert rec.wait(timeout=30) == 0
@@ -311,7 +319,8 @@ def test_record_play_record_round_trip_keeps_every_message(
     t_src = np.array([t for t, _ in played['/furuta/measured_state']]) * 1e-9
     t_out = np.array([t for t, _ in after['/furuta/measured_state']]) * 1e-9
     gaps = np.diff(t_out) - np.diff(t_src)
-    assert abs((t_out[-1] - t_out[0]) - (t_src[-1] - t_src[0])) < 0.1
+    stretch = (t_out[-1] - t_out[0]) - (t_src[-1] - t_src[0])
+    assert abs(stretch) < 0.1 + float(behind.group(1)) * 1e-3, (stretch, report)
     assert np.median(np.abs(gaps)) < 1e-3
 
 
