@@ -5,7 +5,7 @@
 #                 arduino-core-avr: `apt-get install gcc-avr avr-libc arduino-core-avr`)
 #   make flash PORT=/dev/ttyACM0   write the .hex with avrdude (the Mega's stk500v2 bootloader)
 #   make simavr   the board under simulation: $(BUILD)/simavr/furuta_firmware_avr runs the Mega image
-#                 under simavr's atmega2560 core (needs `apt-get install simavr libsimavr-dev libelf-dev`)
+#                 under simavr's atmega2560 core (needs `apt-get install libsimavr-dev`)
 #
 # BUILD defaults to build/ beside this file; `make setup` of the workspace builds both into
 # build/firmware/ of the workspace.
@@ -22,7 +22,7 @@ all: native board simavr
 # --- native ------------------------------------------------------------------------------------
 CXX ?= g++
 NATIVE_FLAGS := -std=c++17 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wno-sign-conversion
-NATIVE_SRC := $(LOGIC) host/hardware_host.cpp host/main_host.cpp
+NATIVE_SRC := $(LOGIC) host/plant_records.cpp host/hardware_host.cpp host/main_host.cpp
 
 native: $(BUILD)/native/furuta_firmware_host
 $(BUILD)/native/furuta_firmware_host: $(NATIVE_SRC) $(HEADERS) Makefile
@@ -71,9 +71,10 @@ $(AVR_DIR)/furuta_firmware.hex: $(AVR_DIR)/furuta_firmware.elf
 # simavr's headers are C written for gcc: the project's warnings stay on, its pedantry off
 SIMAVR_FLAGS := -std=c++17 -O2 -Wall -Wextra -Werror -Wno-missing-field-initializers $(shell pkg-config --cflags simavr 2>/dev/null || echo -I/usr/include/simavr)
 simavr: $(BUILD)/simavr/furuta_firmware_avr
-$(BUILD)/simavr/furuta_firmware_avr: simavr/avr_board.cpp src/protocol.cpp src/protocol.h Makefile
+SIMAVR_SRC := simavr/avr_board.cpp src/protocol.cpp host/plant_records.cpp
+$(BUILD)/simavr/furuta_firmware_avr: $(SIMAVR_SRC) $(HEADERS) Makefile
 	@mkdir -p $(dir $@)
-	$(CXX) $(SIMAVR_FLAGS) -o $@ simavr/avr_board.cpp src/protocol.cpp -lsimavr
+	$(CXX) $(SIMAVR_FLAGS) -o $@ $(SIMAVR_SRC) -lsimavr
 
 flash: $(AVR_DIR)/furuta_firmware.hex
 	avrdude -p atmega2560 -c wiring -P $(PORT) -b 115200 -D -U flash:w:$<:i

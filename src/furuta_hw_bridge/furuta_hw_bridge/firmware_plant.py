@@ -70,18 +70,22 @@ class FirmwareProcess:
         self.config = {'rate_hz': rate_hz, 'watchdog_ms': watchdog_ms, 'supply_mv': supply_mv,
                        'arm_cpr': arm_cpr, 'pendulum_cpr': pendulum_cpr}
         args = [binary] + [a for k, v in self.config.items() for a in (f'--{k.replace("_", "-")}', str(v))]
-        if link:
-            args += ['--link', link]
+        self._start(args + (['--link', link] if link else []))
+
+    def _start(self, args: list[str], header_lines: int = 0) -> list[str]:
+        """Start the board; its pty's path from its first stderr line, and the next ``header_lines``."""
         # a session of its own: a Ctrl-C to this process group must not kill it before its
         # report; it ends when its input does, this process's death included
         self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, bufsize=0, start_new_session=True)
         self.commands = 0  # command frames the firmware had accepted at the last period
         self.device = self.proc.stderr.readline().decode().strip()
-        if not self.device.startswith('/dev/'):
+        header = [self.proc.stderr.readline().decode() for _ in range(header_lines)]
+        if not self.device.startswith('/dev/') or not all(header):
             self.proc.kill()
-            raise FirmwareError(f'{binary}: {self.device or "no device path"} '
+            raise FirmwareError(f'{args[0]}: {self.device or "no device path"} '
                                 f'{self.proc.stderr.read().decode().strip()}')
+        return header
 
     def period(self, t_us: int, arm_counts: int, pendulum_counts: int, estop: bool = False
                ) -> tuple[float, bool]:
@@ -138,15 +142,10 @@ class ImageProcess(FirmwareProcess):
                 '--period-us', str(1_000_000 // rate_hz)]
         args += ['--link', link] if link else []
         args += ['--profile'] if profile else []
-        self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, bufsize=0, start_new_session=True)
-        self.commands = 0
-        self.device = self.proc.stderr.readline().decode().strip()
-        probe = self.proc.stderr.readline().decode().split()
-        if not self.device.startswith('/dev/') or probe[:1] != ['probe']:
-            self.proc.kill()
-            raise FirmwareError(f'{harness}: {self.device or "no device path"} '
-                                f'{self.proc.stderr.read().decode().strip()}')
+        probe = self._start(args, header_lines=1)[0].split()
+        if probe[:1] != ['probe']:
+            self.close()
+            raise FirmwareError(f'{harness}: {" ".join(probe) or "no probe line"}: not the simavr board')
         answers = [f for f in FrameParser().feed(bytes.fromhex(''.join(probe[1:])))
                    if isinstance(f, InfoFrame)]
         if not answers:
@@ -278,11 +277,9 @@ def main(argv: list[str] | None = None) -> int:
         report = set_fifo_priority(args.realtime_priority)
         if args.simavr:
             firmware: FirmwareProcess = ImageProcess(args.board, args.image, link=args.link, **config)
-        else:
-            defaults = {'rate_hz': 1000, 'watchdog_ms': 50, 'supply_mv': 12000, 'arm_cpr': 4096,
-                        'pendulum_cpr': 4096}
+        else:  # what is not given: the native build's defaults (FirmwareProcess's)
             firmware = FirmwareProcess(args.firmware, link=args.link,
-                                       **{k: v if v is not None else defaults[k] for k, v in config.items()})
+                                       **{k: v for k, v in config.items() if v is not None})
     except (ValueError, FirmwareError) as exc:
         parser.error(str(exc))
     plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,

@@ -381,7 +381,7 @@ def test_an_encoder_pin_moved_in_config_h_fails_the_tracking_check(
     """
     image = build_image_with(tmp_path, swap)
     frames, counts = encoder_tracking(board[0], image, tmp_path)
-    assert len(tracking_errors(frames, counts, 2048)) > len(frames) // 2
+    assert len(tracking_errors(frames, counts, config_h()['kPendulumCountsPerRev'] // 2)) > len(frames) // 2
 
 
 def test_a_pwm_pin_moved_in_config_h_drives_nothing_the_board_reads(board: tuple[str, str],

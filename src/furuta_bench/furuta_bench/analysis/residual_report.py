@@ -76,8 +76,7 @@ def format_furuta(report: dict) -> str:
                   for r in rep.get('refused', [])]
         for s in rep['structure']:
             what = (f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f}, limit {s["noise_limit"]:.3f})'
-                    if 'r2' in s else None) or \
-                f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median'
+                    if 'r2' in s else f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median')
             lines.append(f'    residual against {s["against"]}: {what}'
                          + ('  <- structure' if s['flagged'] else ''))
     return '\n'.join(lines)

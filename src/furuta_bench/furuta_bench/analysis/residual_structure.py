@@ -24,6 +24,7 @@ class WeakSegment(Protocol):
     def project(self, columns: np.ndarray, *, input_based: bool = False) -> np.ndarray:
         """Per-sample columns integrated against the segment's windows."""
 
+
 #: what a held-out residual is tested against: the states, the command, where a drive's
 #: nonlinearity (a dead band, a saturation) shows, and time; name -> (signal, unit, input-based)
 STRUCTURE_AXES = {'φ': ('phi', 'rad', False), 'φ̇': ('vel', 'rad/s', False),
@@ -66,16 +67,17 @@ def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 1
     flagged where it stands 30 times above the median level.
     """
     means = structure_axes(segs)
-    tests = [(name, x, r) for name, x in means.items()]
     signed = r * np.sign(means['φ̇'])
-    tests += [(signed_name(name), means[name], signed) for name in FRICTION_SIGNED_AXES]
+    # each residual tested with its effective samples, counted once: the plain and the signed one
+    plain, friction = ((res, max(len(res) / rs.correlation_length(res), 1.0)) for res in (r, signed))
+    tests = [(name, x, *plain) for name, x in means.items()]
+    tests += [(signed_name(name), means[name], *friction) for name in FRICTION_SIGNED_AXES]
     out = []
-    for name, x, res in tests:
+    for name, x, res, n_eff in tests:
         var = float(np.var(res))
         edges = np.unique(np.quantile(x, np.linspace(0, 1, bins + 1)))
         if len(edges) < 3 or var == 0:
             continue
-        n_eff = max(len(res) / rs.correlation_length(res), 1.0)
         b = np.clip(np.searchsorted(edges, x, side='right') - 1, 0, len(edges) - 2)
         counts = np.bincount(b, minlength=len(edges) - 1)
         mean_b = np.bincount(b, weights=res, minlength=len(edges) - 1) / np.maximum(counts, 1)

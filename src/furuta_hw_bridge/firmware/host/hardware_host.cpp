@@ -12,38 +12,6 @@ namespace furuta {
 
 namespace {
 
-bool read_exactly(int fd, uint8_t* out, size_t n) {
-  size_t got = 0;
-  while (got < n) {
-    const ssize_t r = read(fd, out + got, n - got);
-    if (r == 0) return false;
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    got += static_cast<size_t>(r);
-  }
-  return true;
-}
-
-bool write_exactly(int fd, const uint8_t* data, size_t n) {
-  size_t done = 0;
-  while (done < n) {
-    const ssize_t w = write(fd, data + done, n - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    done += static_cast<size_t>(w);
-  }
-  return true;
-}
-
-uint32_t le32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
-}
-
 [[noreturn]] void fail(const char* what) {
   fprintf(stderr, "furuta_firmware_host: %s: %s\n", what, strerror(errno));
   exit(2);
@@ -75,22 +43,10 @@ HostHardware::~HostHardware() {
   if (master_ >= 0) close(master_);
 }
 
-bool HostHardware::read_inputs() {
-  uint8_t record[13];
-  if (!read_exactly(STDIN_FILENO, record, sizeof record)) return false;
-  inputs_.t_us = le32(record);
-  inputs_.arm_counts = static_cast<int32_t>(le32(record + 4));
-  inputs_.pendulum_counts = static_cast<int32_t>(le32(record + 8));
-  inputs_.estop = record[12];
-  return true;
-}
+bool HostHardware::read_inputs() { return read_plant_inputs(STDIN_FILENO, &inputs_); }
 
 bool HostHardware::write_output(uint32_t commands) {
-  uint8_t record[9];
-  memcpy(record, &duty_, 4);  // IEEE float, little endian on every host this builds on
-  record[4] = enabled_ ? 1 : 0;
-  for (int i = 0; i < 4; ++i) record[5 + i] = static_cast<uint8_t>(commands >> (8 * i));
-  return write_exactly(STDOUT_FILENO, record, sizeof record);
+  return write_plant_output(STDOUT_FILENO, duty_, enabled_, commands);
 }
 
 void HostHardware::set_output(float duty, bool enabled) {

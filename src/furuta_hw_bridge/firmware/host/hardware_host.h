@@ -1,27 +1,17 @@
 // The hardware layer of the native build: the serial port is a pseudo-terminal that hw_bridge
 // opens like the board's USB port; the clock, the encoder counters and the e-stop come from a
 // plant process (furuta_hw_bridge.firmware_plant: the project's own plant model) over stdin, one
-// record per device period, and the H-bridge output goes back to it over stdout.
-//
-//   stdin, 13 bytes per period:  uint32 t_us, int32 arm_counts, int32 pendulum_counts, uint8 estop
-//   stdout, 9 bytes per period:  float32 duty, uint8 enabled, uint32 commands (the command frames
-//                                accepted so far: the plant tells a new command from a held one)
-//   (little endian, as on x86 and ARM)
+// record per device period, and the H-bridge output goes back to it over stdout (the layout in
+// plant_records.h).
 #pragma once
 
 #include <stddef.h>
 #include <stdint.h>
 
 #include "../src/hardware.h"
+#include "plant_records.h"
 
 namespace furuta {
-
-struct PlantInputs {
-  uint32_t t_us;
-  int32_t arm_counts;
-  int32_t pendulum_counts;
-  uint8_t estop;
-};
 
 class HostHardware final : public HardwareLayer {
  public:

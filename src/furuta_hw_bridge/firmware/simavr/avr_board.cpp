@@ -14,7 +14,7 @@
 //
 //   furuta_firmware_avr ELF [--link PATH] [--period-us N] [--probe HEX] [--profile]
 //
-// It speaks furuta_firmware_host's record protocol (host/hardware_host.h) on stdin / stdout, one
+// It speaks furuta_firmware_host's record protocol (host/plant_records.h) on stdin / stdout, one
 // record per device period, with one difference: the device's clock is the simulated MCU's cycle
 // count, so a record at t_us runs the MCU up to that time (the first record, one period) while the
 // encoder edges from the last record's counts to this one's come evenly spread over those cycles.
@@ -45,6 +45,7 @@
 #include "avr_ioport.h"
 #include "avr_uart.h"
 
+#include "../host/plant_records.h"
 #include "../src/protocol.h"
 
 namespace {
@@ -63,26 +64,6 @@ constexpr uint32_t kVectorInt2 = 3 * 4, kVectorInt5 = 6 * 4;
   exit(2);
 }
 
-bool read_exactly(int fd, uint8_t* p, size_t n) {
-  while (n > 0) {
-    const ssize_t r = read(fd, p, n);
-    if (r <= 0) return false;
-    p += r;
-    n -= static_cast<size_t>(r);
-  }
-  return true;
-}
-
-bool write_exactly(int fd, const uint8_t* p, size_t n) {
-  while (n > 0) {
-    const ssize_t w = write(fd, p, n);
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<size_t>(w);
-  }
-  return true;
-}
-
 // A wire from outside onto an input pin: the level it drives, held against the image's pull-up
 // (simavr's "external" port state is what an input pin reads when its port register changes).
 struct Wire {
@@ -99,14 +80,14 @@ struct Wire {
   }
   void set(bool level) const {
     static uint8_t mask[128], value[128];  // per port: which pins the board drives, and how
+    const int p = port & 0x7f;
     const uint8_t m = static_cast<uint8_t>(1u << bit);
-    mask[static_cast<int>(port)] |= m;
-    value[static_cast<int>(port)] = static_cast<uint8_t>(level ? value[static_cast<int>(port)] | m
-                                                               : value[static_cast<int>(port)] & ~m);
+    mask[p] |= m;
+    value[p] = static_cast<uint8_t>(level ? value[p] | m : value[p] & ~m);
     avr_ioport_external_t e;
-    e.name = static_cast<unsigned>(port) & 0x7f;
-    e.mask = mask[static_cast<int>(port)];
-    e.value = value[static_cast<int>(port)];
+    e.name = static_cast<unsigned>(p);
+    e.mask = mask[p];
+    e.value = value[p];
     avr_ioctl(avr, AVR_IOCTL_IOPORT_SET_EXTERNAL(port), &e);
     avr_raise_irq(irq, level ? 1 : 0);
   }
@@ -417,13 +398,8 @@ int main(int argc, char** argv) {
   uint64_t records = 0, resets = 0;
   uint32_t last_t_us = 0;
   const uint64_t started_at = board.avr_->cycle;
-  uint8_t in[13];
-  while (read_exactly(STDIN_FILENO, in, sizeof in)) {
-    uint32_t t_us;
-    int32_t arm, pendulum;
-    memcpy(&t_us, in, 4);
-    memcpy(&arm, in + 4, 4);
-    memcpy(&pendulum, in + 8, 4);
+  furuta::PlantInputs in;
+  while (furuta::read_plant_inputs(STDIN_FILENO, &in)) {
     const bool open_now = port.open_now();
     if (open_now && !was_open) {  // the Mega's DTR reset: the port's user meets a fresh MCU
       board.reset();
@@ -431,19 +407,15 @@ int main(int argc, char** argv) {
     }
     was_open = open_now;
     if (open_now) port.read_into(&board.rx_);
-    const uint64_t us = records == 0 ? period_us : static_cast<uint32_t>(t_us - last_t_us);
-    last_t_us = t_us;
-    board.run(us * kCyclesPerUs, arm, pendulum, in[12] != 0);
+    const uint64_t us = records == 0 ? period_us : static_cast<uint32_t>(in.t_us - last_t_us);
+    last_t_us = in.t_us;
+    board.run(us * kCyclesPerUs, in.arm_counts, in.pendulum_counts, in.estop != 0);
     if (open_now) port.write_out(&board.tx_);
     else board.tx_.clear();  // no one listening: what the USB side cannot deliver is gone
     float duty;
     bool enabled;
     board.output(&duty, &enabled);
-    uint8_t out[9];
-    memcpy(out, &duty, 4);
-    out[4] = enabled ? 1 : 0;
-    memcpy(out + 5, &board.commands_, 4);
-    if (!write_exactly(STDOUT_FILENO, out, sizeof out)) break;
+    if (!furuta::write_plant_output(STDOUT_FILENO, duty, enabled, board.commands_)) break;
     ++records;
   }
   fprintf(stderr, "furuta_firmware_avr: %llu records, %.3f s simulated, %llu resets by a port open, %u commands%s\n",
