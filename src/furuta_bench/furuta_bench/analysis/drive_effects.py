@@ -36,5 +36,6 @@ rs.register(rs.Effect(
     'drive_dead_band', 'a dead band of the drive: u − clip(u, −b, b) applied of the command u',
     lambda s, p: ((), np.zeros((len(s), 0))), applies=lambda k: False, grid=_band_grid,
     weak=lambda s, p: (('dead_band',), dead_band_loss(s.signals['u'], p)[:, None]),
-    input_based=True, refine=True, unit_coefficient=True,
+    input_based=True, refine=True, unit_coefficient=True, through_command=True,
+    rivals=('motor_gain_error',),
     physical=lambda c, p, m: {'dead_band_nm': float(p)}))

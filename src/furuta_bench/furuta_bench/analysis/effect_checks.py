@@ -54,9 +54,8 @@ def size_in_std(effect: dict, fit: list, added: list[dict]) -> float:
     terms = list(effect['coefficients'])
     if terms:
         chosen = [rs.Added(e['effect'], e['param']) for e in added]
-        X, y, names = rs._stack(fit, chosen)
-        theta, std = rs.scaled_least_squares(X, y)
-        widen = math.sqrt(rs.correlation_length(y - X @ theta))
+        theta, std, _, _, names, r = rs.fit_model(fit, chosen)
+        widen = math.sqrt(rs.correlation_length(r))
         return max(abs(theta[names.index(k)]) / (std[names.index(k)] * widen)
                    if std[names.index(k)] > 0 else math.inf for k in terms)
     if effect.get('param_std') is not None:
@@ -69,7 +68,8 @@ def refusal(effect: dict, fit: list, added: list[dict], friction: FrictionParams
     """Why an added effect is not the finding it claims to be, or None.
 
     - sized as no plant is: a viscous friction that leaves the total below zero (in closed
-      loop the command carries −K φ̇, so a gain error and a viscous term trade off);
+      loop the command carries −K φ̇, so a gain error and a viscous term trade off), a
+      quadratic drag below zero;
     - outside what its parameters mean: a local friction spot centred off the span of φ the
       runs cover, or wider than :data:`LOCAL_WIDTH_SHARE` of it (a level change, which
       ``friction_level`` is for); a harmonic of φ is kept inside what the runs resolve by
@@ -80,6 +80,8 @@ def refusal(effect: dict, fit: list, added: list[dict], friction: FrictionParams
     if name == 'viscous_friction':
         if min(friction.F_v_pos, friction.F_v_neg) + phys['viscous_nm_s_per_rad'] < 0.0:
             return f'viscous friction {phys["viscous_nm_s_per_rad"]:.3g} Nm s/rad leaves the total below zero'
+    if name == 'quadratic_drag' and phys['drag_nm_s2_per_rad2'] < 0.0:
+        return f'drag {phys["drag_nm_s2_per_rad2"]:.3g} Nm s²/rad² drives the arm instead of braking it'
     if name == 'friction_bump':
         lo, hi = covered_span(fit)
         centre, width = phys['bump_centre_rad'], phys['bump_width_rad']

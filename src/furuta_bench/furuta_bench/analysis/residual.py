@@ -43,6 +43,16 @@ import numpy as np
 from scipy import signal
 
 from furuta_bench.analysis.dataio import DataError, Run
+from furuta_bench.analysis.series import (  # noqa: F401 -- correlation_length etc. are the search's API
+    amplitude_phase,
+    correlation_length,
+    delayed,
+    first_order_lag,
+    new_direction,
+    smoothed_derivatives,
+    spectrum_peaks,
+    split_blocks,
+)
 from furuta_friction import lugre
 from furuta_friction.identify import savgol_window, scaled_least_squares
 
@@ -86,26 +96,6 @@ class Segment:
 
     def __len__(self) -> int:
         return len(self.t)
-
-
-def smoothed_derivatives(t: np.ndarray, x: np.ndarray,
-                         smooth_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivatives by a cubic Savitzky-Golay filter over about ``smooth_s``."""
-    dt = float(np.median(np.diff(t)))
-    win = savgol_window(dt, smooth_s, minimum=7)
-    return (signal.savgol_filter(x, win, 3, deriv=1, delta=dt),
-            signal.savgol_filter(x, win, 3, deriv=2, delta=dt))
-
-
-def first_order_lag(u: np.ndarray, dt: float, tau: float) -> np.ndarray:
-    """``u`` through a first-order lag of time constant τ [s], started at rest at u[0]."""
-    a = math.exp(-dt / tau)
-    return signal.lfilter([1 - a], [1, -a], u, zi=[a * u[0]])[0]
-
-
-def delayed(u: np.ndarray, d: int) -> np.ndarray:
-    """``u`` delayed by d >= 1 samples, held at u[0] before it starts."""
-    return np.r_[np.full(d, u[0]), u[:-d]]
 
 
 def segment_of(run: Run, *, smooth_s: float = 0.02, v_min: float | None = None,
@@ -201,6 +191,11 @@ class Effect:
     ``refine`` lets the search move the grid value continuously once the best one is found (a
     time constant, a bump's centre and width), and ``unit_coefficient`` makes the one column
     enter with coefficient 1 (a lagged drive's output is the lagged command itself).
+    ``rivals`` names families that can stand in for this one on some data (a search's
+    ``settle`` decides between them). ``through_command`` marks a static map of the
+    closed-loop command (a gain, a dead band), whose columns share the row's noise: a model
+    holding one is fitted with the segment's ``command_innovation`` as a free nuisance column
+    (:func:`fit_model`).
     """
 
     name: str
@@ -214,6 +209,8 @@ class Effect:
     input_based: bool = False
     refine: bool = False
     unit_coefficient: bool = False
+    through_command: bool = False
+    rivals: tuple[str, ...] = ()
 
     def applies_to(self, kind: str) -> bool:
         """Whether the effect is a candidate for a run (or row) of this kind."""
@@ -239,17 +236,12 @@ def _harmonics(segs: list[Segment], n_max: int) -> list[float]:
     return [2 * math.pi * n / travel for n in range(1, n_max + 1)] if travel > 0 else []
 
 
-def _amp_phase(c: np.ndarray) -> tuple[float, float]:
-    """A, ψ of c0 cos x + c1 sin x = A cos(x − ψ)... returned as A, ψ with A cos(x + ψ)."""
-    return float(math.hypot(c[0], c[1])), float(math.atan2(-c[1], c[0]))
-
-
 def _ripple(c: np.ndarray) -> dict:
     """Ripple torque A sin(n φ + ψ) (the arm simulator's convention) from the coefficients.
 
     The residual carries −ripple, and cos(x + ψ') = sin(x + ψ' + π/2).
     """
-    a, psi = _amp_phase(-np.asarray(c))
+    a, psi = amplitude_phase(-np.asarray(c))
     return {'ripple_nm': a, 'ripple_phase_rad': float((psi + math.pi / 2) % (2 * math.pi))}
 
 
@@ -283,8 +275,8 @@ register(Effect(
     lambda s, p: (('posfric_cos', 'posfric_sin'), np.sign(s.signals['vel'])[:, None] * np.column_stack(
         [np.cos(p * s.signals['pos']), np.sin(p * s.signals['pos'])])),
     applies=lambda k: k in KINDS and k != 'pendulum', grid=lambda segs: _harmonics(segs, 8),
-    physical=lambda c, p, m: {'friction_harmonic': _amp_phase(c)[0] / coulomb_level(m),
-                              'friction_phase_rad': _amp_phase(c)[1], 'friction_per_rev': p}))
+    physical=lambda c, p, m: {'friction_harmonic': amplitude_phase(c)[0] / coulomb_level(m),
+                              'friction_phase_rad': amplitude_phase(c)[1], 'friction_per_rev': p}))
 
 register(Effect(
     'asymmetric_coulomb', 'different Coulomb levels in the two directions',
@@ -366,7 +358,7 @@ register(Effect(
     lambda s, p: (('res_cos', 'res_sin'), np.column_stack([np.cos(2 * math.pi * p * s.signals['t']),
                                                           np.sin(2 * math.pi * p * s.signals['t'])])),
     grid=_resonance_grid,
-    physical=lambda c, p, m: {'frequency_hz': p, 'amplitude': _amp_phase(c)[0]}))
+    physical=lambda c, p, m: {'frequency_hz': p, 'amplitude': amplitude_phase(c)[0]}))
 
 
 # -- the search ------------------------------------------------------------------------------------
@@ -378,6 +370,7 @@ class Added:
     name: str
     param: float | None
     at_grid_edge: bool = False  # decided when chosen: a grid (spectral peaks) may change later
+    provisional: bool = False  # one of two rivals not told apart: in the model, not reported
 
 
 def _design(seg: Segment, added: list[Added]) -> tuple[np.ndarray, list[str], np.ndarray]:
@@ -405,34 +398,32 @@ def _stack(segs: list[Segment], added: list[Added]) -> tuple[np.ndarray, np.ndar
             np.concatenate([s.y - p[2] for s, p in zip(segs, parts, strict=True)]), parts[0][1])
 
 
-def _new_direction(X_base: np.ndarray, cols: np.ndarray) -> float:
-    """Fraction of the candidate's columns not already spanned by the model (0: collinear)."""
-    if X_base.shape[1] == 0:
-        return 1.0
-    q, _ = np.linalg.qr(X_base / np.maximum(np.linalg.norm(X_base, axis=0), 1e-300))
-    c = cols / np.maximum(np.linalg.norm(cols, axis=0), 1e-300)
-    return float(np.min(np.linalg.norm(c - q @ (q.T @ c), axis=0)))
+def fit_model(segs: list[Segment], added: list[Added], *, innovation: bool | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray]:
+    """The model with ``added`` fitted on ``segs``: (θ, standard errors, X, y, column names, residual).
 
-
-def correlation_length(r: np.ndarray) -> int:
-    """Samples until the residual's autocorrelation first falls below 1/e (>= 1)."""
-    r = r - r.mean()
-    n = len(r)
-    if n < 4 or not np.any(r):
-        return 1
-    f = np.fft.rfft(r, 2 * n)
-    acf = np.fft.irfft(f * np.conj(f))[:n]
-    acf /= acf[0]
-    below = np.flatnonzero(acf < 1 / math.e)
-    return int(below[0]) if len(below) else n
-
-
-def _spectrum_peaks(segs: list[Segment], r: np.ndarray, count: int = 3) -> np.ndarray:
-    dt = float(np.median(np.diff(segs[0].t)))
-    f, p = signal.welch(r, fs=1 / dt, nperseg=min(len(r), 4096))
-    idx, _ = signal.find_peaks(p)
-    idx = idx[np.argsort(p[idx])[::-1][:count]]
-    return f[idx][f[idx] > 0]
+    Ordinary least squares; where an added effect is a map of the closed-loop command
+    (``through_command``) and the segments carry the command's innovation (the part of each
+    window's command its own past cannot predict, weakform.command_innovation), that column
+    joins X as a free nuisance: it takes the noise the command shares with the row, so the
+    effect is fitted on the command's predictable part. For a gain this is two-stage least
+    squares with the command's past as instruments (the control-function form of instrumental
+    variables, Wooldridge, Econometric Analysis of Cross Section and Panel Data, 2010, §6.2).
+    θ and X leave the nuisance out (a prediction has only the command); the residual, the
+    fitting criterion, keeps it in. ``innovation`` True or False holds the nuisance column in
+    or out whatever the effects (fitting errors of two models compare only so).
+    """
+    X, y, names = _stack(segs, added)
+    nuisance = [getattr(s, 'command_innovation', None) for s in segs]
+    if innovation is None:
+        innovation = any(REGISTRY[a.name].through_command for a in added)
+    if not innovation or any(n is None for n in nuisance):
+        theta, std = scaled_least_squares(X, y)
+        return theta, std, X, y, names, y - X @ theta
+    X_aug = np.column_stack([X, np.concatenate(nuisance)])
+    theta, std = scaled_least_squares(X_aug, y)
+    k = X.shape[1]
+    return theta[:k], std[:k], X, y, names, y - X_aug @ theta
 
 
 def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple, grid: list,
@@ -467,14 +458,13 @@ def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
             sol = optimize.minimize_scalar(lambda x: mse(math.exp(x)), bounds=(math.log(lo), math.log(hi)),
                                            method='bounded', options={'xatol': 1e-3})
             best = float(math.exp(sol.x)) if sol.fun < mse_at_p else p
-    Xc, yc, _ = _stack(fit, [*added, Added(name, best)])
-    return best, scaled_least_squares(Xc, yc)[0]
+    return best, fit_model(fit, [*added, Added(name, best)])[0]
 
 
-def _fit_mse(fit: list[Segment], added: list[Added]) -> tuple[float, np.ndarray]:
-    """Mean squared fitting residual of the model with ``added``, and the residual."""
-    Xc, yc, _ = _stack(fit, added)
-    r = yc - Xc @ scaled_least_squares(Xc, yc)[0]
+def _fit_mse(fit: list[Segment], added: list[Added], *,
+             innovation: bool | None = None) -> tuple[float, np.ndarray]:
+    """Mean squared fitting residual of the model with ``added`` (:func:`fit_model`'s), and the residual."""
+    r = fit_model(fit, added, innovation=innovation)[5]
     return float(np.mean(r ** 2)), r
 
 
@@ -523,26 +513,32 @@ class Step:
 
 
 def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: float = 0.05,
-                 max_effects: int = 4, only: list[str] | None = None) -> dict:
-    """Greedy forward search over the registry (see the module docstring); returns the report."""
+                 max_effects: int = 4, only: list[str] | None = None,
+                 settle: Callable | None = None) -> dict:
+    """Greedy forward search over the registry (see the module docstring); returns the report.
+
+    ``settle(fit, added, top, ranked, min_gain) -> (score or None, note or None)`` may replace
+    the round's best candidate by a rival family's, or (None) report neither of two that the
+    data cannot tell apart: the note (``effects``, ``reason``, and ``held``, the best of the two,
+    which stays in the model unreported so that what else the search finds is fitted beside
+    it) goes into the report's ``not_told_apart``, and the search goes on without both families.
+    """
     kind = fit[0].kind
     names = [n for n in (only or list(REGISTRY)) if REGISTRY[n].applies_to(kind)]
     added: list[Added] = []
     steps: list[Step] = []
-    X_f, y_f, _ = _stack(fit, added)
+    undecided: list[dict] = []
+    theta, _, X_f, y_f, _, _ = fit_model(fit, added)
     X_v, y_v, _ = _stack(validation, added)
-    theta, _ = scaled_least_squares(X_f, y_f)
     mse_start = float(np.mean((y_v - X_v @ theta) ** 2))
     mse_now = mse_start
     while len(added) < max_effects:
-        X_f, y_f, _ = _stack(fit, added)
-        theta, _ = scaled_least_squares(X_f, y_f)
-        r_fit = y_f - X_f @ theta
+        theta, _, X_f, y_f, _, r_fit = fit_model(fit, added)
         X_v, y_v, _ = _stack(validation, added)
         r_val = y_v - X_v @ theta
         n_eff = max(len(y_v) / correlation_length(r_val), 1.0)
         for s in fit + validation:
-            s.signals['_peaks'] = _spectrum_peaks(fit, r_fit)
+            s.signals['_peaks'] = spectrum_peaks(fit[0].t, r_fit)
         scores = []
         for name in names:
             if any(a.name == name for a in added):
@@ -551,12 +547,11 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
             best = None
             for p in effect.grid(fit):
                 cand = [*added, Added(name, p)]
-                Xc, yc, _ = _stack(fit, cand)
+                th_c, _, Xc, yc, _, r_c = fit_model(fit, cand)
                 k_new = Xc.shape[1] - X_f.shape[1]
-                if k_new and _new_direction(X_f, Xc[:, X_f.shape[1]:]) < 1e-3:
+                if k_new and new_direction(X_f, Xc[:, X_f.shape[1]:]) < 1e-3:
                     continue
-                th_c, _ = scaled_least_squares(Xc, yc)
-                mse_fit = float(np.mean((yc - Xc @ th_c) ** 2))
+                mse_fit = float(np.mean(r_c ** 2))
                 if best is None or mse_fit < best[0]:
                     best = (mse_fit, p, th_c, k_new)
             if best is None:
@@ -587,23 +582,31 @@ def find_effects(fit: list[Segment], validation: list[Segment], *, min_gain: flo
                               f'{100 * top["reduction"]:.1f} % (held-out BIC gain '
                               f'{top["heldout_bic_gain"]:.1f}): not worth its parameters; stop'))
             break
+        chosen, note = settle(fit, added, top, ranked, min_gain) if settle else (top, None)
+        if chosen is None:
+            added.append(Added(top['effect'], top['param'], top['at_grid_edge'], provisional=True))
+            mse_now = top['validation_mse']
+            undecided.append({**note, 'held': {'effect': top['effect'], 'param': top['param']}})
+            names = [n for n in names if n not in note['effects']]
+            steps.append(Step(order, None, note['reason']))
+            continue
+        top = chosen
         added.append(Added(top['effect'], top['param'], top['at_grid_edge']))
         mse_now = top['validation_mse']
         edge_note = (' (at the edge of its grid: the value may lie beyond it, or the term stands '
                      'in for something the library lacks)') if top['at_grid_edge'] else ''
+        settled = f'; {note["reason"]}' if note else ''
         steps.append(Step(order, top['effect'], f'added {top["effect"]}: held-out error '
-                          f'−{100 * top["reduction"]:.1f} %{edge_note}'))
-    return _report(fit, validation, added, steps, mse_start)
+                          f'−{100 * top["reduction"]:.1f} %{edge_note}{settled}'))
+    return {**_report(fit, validation, added, steps, mse_start), 'not_told_apart': undecided}
 
 
 def _report(fit: list[Segment], validation: list[Segment], added: list[Added], steps: list[Step],
             mse_start: float) -> dict:
-    X_f, y_f, names = _stack(fit, added)
-    theta, std = scaled_least_squares(X_f, y_f)
+    theta, std, X_f, y_f, names, _ = fit_model(fit, added)
     X_v, y_v, _ = _stack(validation, added)
     r_after = y_v - X_v @ theta
-    X_f0, y_f0, names0 = _stack(fit, [])
-    theta0, std0 = scaled_least_squares(X_f0, y_f0)
+    theta0, std0, _, _, names0, _ = fit_model(fit, [])
     X_v0, y_v0, _ = _stack(validation, [])
     r_before = y_v0 - X_v0 @ theta0
     coefs = dict(zip(names, theta.tolist(), strict=True))
@@ -611,7 +614,7 @@ def _report(fit: list[Segment], validation: list[Segment], added: list[Added], s
     if 'F_c' not in base_model and 'F_c_pos' in base_model:
         base_model['F_c'] = 0.5 * (base_model['F_c_pos'] + base_model['F_c_neg'])
     effects = []
-    for a in added:
+    for a in (a for a in added if not a.provisional):
         keys = [n for n in names if n.startswith(f'{a.name}.')]
         c = np.array([coefs[k] for k in keys])
         s = np.array([std[names.index(k)] for k in keys])
@@ -638,13 +641,6 @@ def _report(fit: list[Segment], validation: list[Segment], added: list[Added], s
         'error_reduction': 1 - rms_a / rms_b if rms_b > 0 else 0.0,
         'residual_before': r_before, 'residual_after': r_after,
         'verdict': ('nothing worth adding: the model explains the held-out data as well as any '
-                    'candidate' if not added else
+                    'candidate' if not effects else
                     'added ' + ', '.join(e['effect'] for e in effects)),
     }
-
-
-def split_blocks(seg: Segment, blocks: int = 10) -> tuple[Segment, Segment]:
-    """Alternate time blocks: even blocks fit, odd blocks validate (for a single run)."""
-    edges = np.linspace(seg.t[0], seg.t[-1] + 1e-12, blocks + 1)
-    block = np.clip(np.searchsorted(edges, seg.t, side='right') - 1, 0, blocks - 1)
-    return seg.take(block % 2 == 0), seg.take(block % 2 == 1)

@@ -74,6 +74,7 @@ def format_furuta(report: dict) -> str:
         lines += ['  ' + line for line in format_report(rep).splitlines()]
         lines += [f'  refused {r["effect"]}: {r["reason"]}; searched again without it'
                   for r in rep.get('refused', [])]
+        lines += [f'  not told apart: {n["reason"]}' for n in rep.get('not_told_apart', [])]
         for s in rep['structure']:
             what = (f'R² {s["r2"]:.3f} (noise {s["noise_r2"]:.3f}, limit {s["noise_limit"]:.3f})'
                     if 'r2' in s else f'peak at {s["peak_hz"]:.3g} Hz, {s["peak_ratio"]:.0f}× the median')

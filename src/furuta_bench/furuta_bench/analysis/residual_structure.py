@@ -35,6 +35,9 @@ STRUCTURE_AXES = {'φ': ('phi', 'rad', False), 'φ̇': ('vel', 'rad/s', False),
 FRICTION_SIGNED_AXES = ('φ', 'θ', 't')
 #: how often noise alone flags one R² test of :func:`remaining_structure` (13 per row)
 STRUCTURE_FALSE_RATE = 1e-3
+#: a row whose tests' noise limit is over this R² could miss an effect that explains half of
+#: its residual variance: too few held-out windows to say that no structure is left
+BLIND_LIMIT = 0.5
 
 
 def signed_name(axis: str) -> str:
@@ -95,3 +98,9 @@ def remaining_structure(segs: list[WeakSegment], r: np.ndarray, *, bins: int = 1
         out.append({'against': 'frequency', 'peak_hz': float(f[k]), 'peak_ratio': ratio,
                     'flagged': bool(ratio > 30)})
     return out
+
+
+def blind_to_structure(structure: list[dict]) -> float | None:
+    """The largest noise limit of a row's R² tests where it is over :data:`BLIND_LIMIT`, else None."""
+    worst = max((s['noise_limit'] for s in structure if 'noise_limit' in s), default=0.0)
+    return worst if worst > BLIND_LIMIT else None

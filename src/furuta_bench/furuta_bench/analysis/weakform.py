@@ -40,7 +40,8 @@ from scipy import sparse
 from furuta_bench.analysis import residual as rs
 from furuta_bench.analysis.dataio import DataError, Run
 from furuta_bench.analysis.effect_checks import refusal, resolvable_harmonics
-from furuta_bench.analysis.residual_structure import remaining_structure
+from furuta_bench.analysis.residual_structure import blind_to_structure, remaining_structure
+from furuta_bench.analysis.rival_effects import settle_rivals
 from furuta_friction import lugre
 from furuta_friction.params import FrictionParams
 from furuta_plant_sim.model import FurutaParams, PlantParameterError
@@ -55,6 +56,9 @@ PENDULUM_HALF_WIDTH_S = 0.15
 #: Savitzky-Golay window of the smoothed velocities used inside non-linear terms [s]
 SMOOTH_S = 0.03
 MIN_WINDOWS = 40
+#: the lags of the command's past that predict its slow part (command_innovation): past the
+#: arm window's full width 2h by 10 ms, then every 20 ms over a third of a second [s]
+INSTRUMENT_LAG_OFFSETS_S = tuple(0.01 + 0.02 * k for k in range(17))
 #: the default current model of the arm's friction: the plant's own Table C.2 set
 TABLE_C2_FRICTION = FrictionParams()
 ROW_KINDS = ('furuta_arm', 'furuta_pendulum')
@@ -118,12 +122,15 @@ class WeakSegment(rs.Segment):
 
     psi_state: sparse.csr_matrix | None = None
     psi_input: sparse.csr_matrix | None = None
+    command_innovation: np.ndarray | None = None  # per window [Nm] (arm row)
 
     def take(self, mask: np.ndarray) -> WeakSegment:
         """The windows where mask is True (signals stay whole: they are per sample)."""
         idx = np.flatnonzero(mask)
         return dataclasses.replace(self, t=self.t[idx], y=self.y[idx], base=self.base[idx],
-                                   psi_state=self.psi_state[idx], psi_input=self.psi_input[idx])
+                                   psi_state=self.psi_state[idx], psi_input=self.psi_input[idx],
+                                   command_innovation=None if self.command_innovation is None
+                                   else self.command_innovation[idx])
 
     def project(self, columns: np.ndarray, *, input_based: bool = False) -> np.ndarray:
         """Per-sample columns (n, k) integrated against the kept windows: (m, k)."""
@@ -236,7 +243,8 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
     slow = (np.abs(phi_dot_s) < v_stick).astype(float)
     sliding = np.asarray((psi != 0).astype(float) @ slow) == 0
     arm = WeakSegment(run.source, 'furuta_arm', centres, np.asarray(y_arm), base, names, signals,
-                      'Nm', dict(known), psi, psi_in).take(sliding)
+                      'Nm', dict(known), psi, psi_in,
+                      command_innovation(u, psi_in, dt, arm_half_width_s)).take(sliding)
 
     # pendulum row: no base model (a frictionless joint); its friction is a candidate
     centres, psi_p, psi_p_in, dpsi_p = test_functions(t, pendulum_half_width_s,
@@ -252,6 +260,30 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
                             f'is too short or too still to fit (|φ̇| >= {v_stick:.3g} rad/s needed '
                             f'for {2 * arm_half_width_s:.3g} s at a time)')
     return arm, pend
+
+
+def command_innovation(u: np.ndarray, psi_input: sparse.csr_matrix, dt: float,
+                       half_width_s: float) -> np.ndarray:
+    """Per window, the part of ∫ψ u dt that the command's own past cannot predict [Nm].
+
+    In closed loop u carries back the sensors' noise that is also in the arm row's momenta,
+    and a command recorded as a sample of a faster loop differs from the torque applied between
+    samples by noise that the row's target holds too: a gain fitted by least squares takes
+    that noise for a gain (0.3-4 % on clean 4096-count runs, 13-14 % on 2048-count runs at
+    500 Hz) and a dead band's width grows with it. The command's past beyond the window,
+    ∫ψ u(t − 2h − offset) dt for :data:`INSTRUMENT_LAG_OFFSETS_S` (held at its first value
+    before the run), shares none of the window's noise and most of the command's slow part;
+    the innovation is what of ∫ψ u those (and a constant) leave by least squares. It is the
+    nuisance column of residual.fit_model.
+    """
+    direct = np.asarray(psi_input @ u)
+    past = [np.ones_like(direct)]
+    for offset in INSTRUMENT_LAG_OFFSETS_S:
+        lag = int(round((2 * half_width_s + offset) / dt))
+        if 0 < lag < len(u):
+            past.append(np.asarray(psi_input @ np.concatenate([np.full(lag, u[0]), u[:-lag]])))
+    Z = np.column_stack(past)
+    return direct - Z @ np.linalg.lstsq(Z, direct, rcond=None)[0]
 
 
 def prepared_run(run: Run) -> Run:
@@ -372,7 +404,8 @@ def _register_weak_forms() -> None:
             grid=_harmonic_grid(rs.REGISTRY['position_friction'].grid)),
         'friction_drift': dict(weak=lambda s, p: (('drift',), (s.signals['t'] * _shape(s))[:, None])),
         'motor_gain_error': dict(weak=lambda s, p: (('gain',), s.signals['u'][:, None]),
-                                 input_based=True),
+                                 input_based=True, through_command=True,
+                                 rivals=('drive_dead_band',)),
         # the drive's output is the lagged (delayed) command itself: coefficient 1, or a lag
         # and its coefficient trade off (u − lag_τ u ≈ τ u̇ for a slow u) and neither is found
         'input_lag': dict(weak=_weak_lag, input_based=True, refine=True, unit_coefficient=True),
@@ -385,7 +418,8 @@ def _register_weak_forms() -> None:
     # on the Furuta rows the friction-scaling columns carry the model's friction itself, so
     # their coefficients are the relative sizes directly
     scaled = {'position_friction': lambda c, p, m: {
-                  'friction_harmonic': rs._amp_phase(c)[0], 'friction_phase_rad': rs._amp_phase(c)[1],
+                  'friction_harmonic': rs.amplitude_phase(c)[0],
+                  'friction_phase_rad': rs.amplitude_phase(c)[1],
                   'friction_per_rev': p},
               'friction_drift': lambda c, p, m: {'drift_per_s': float(c[0])},
               'input_lag': lambda c, p, m: {'lag_s': p},
@@ -446,8 +480,7 @@ def heldout_rms(fit: list[WeakSegment], validation: list[WeakSegment], added: li
 
     The metric of every candidate, and of an oracle given the true form of an effect.
     """
-    X_f, y_f, _ = rs._stack(fit, added)
-    theta, _ = rs.scaled_least_squares(X_f, y_f)
+    theta = rs.fit_model(fit, added)[0]
     X_v, y_v, _ = rs._stack(validation, added)
     return float(np.sqrt(np.mean((y_v - X_v @ theta) ** 2)))
 
@@ -491,9 +524,11 @@ def find_furuta(fit_runs: list[Run], validation_runs: list[Run], *, plant: Furut
         refused: list[dict] = []
         names = list(only or rs.REGISTRY)
         while True:  # search again without what was refused: it belongs to another family
-            rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects, only=names)
+            rep = rs.find_effects(fit, val, min_gain=min_gain, max_effects=max_effects, only=names,
+                                  settle=settle_rivals)
+            model = [*rep['added'], *(n['held'] for n in rep['not_told_apart'])]
             new = [{'effect': e['effect'], 'reason': why} for e in rep['added']
-                   if (why := refusal(e, fit, rep['added'], friction or TABLE_C2_FRICTION))]
+                   if (why := refusal(e, fit, model, friction or TABLE_C2_FRICTION))]
             if not new:
                 break
             refused += new
@@ -543,14 +578,22 @@ def furuta_verdict(reports: dict) -> str:
         if rep['added']:
             parts.append(f'{" + ".join(e["effect"] for e in rep["added"])} in the {row} row '
                          f'(held-out error −{100 * rep["error_reduction"]:.0f} %)')
+    undecided = [f'{" or ".join(n["effects"])} in the {row} row (not told apart: neither added)'
+                 for row, rep in reports.items() for n in rep.get('not_told_apart', [])]
     head = ('added ' + '; '.join(parts)) if parts else \
         'nothing worth adding: the plant model explains the held-out data as well as any candidate'
+    if undecided:
+        head = ('added ' + '; '.join(parts) + '; ' if parts else '') + \
+            'structure that two effects explain alike: ' + '; '.join(undecided)
     left = [f'the {row} row against {s["against"]}' + (
         f' (R² {s["r2"]:.2f})' if 'r2' in s else f' (a peak at {s["peak_hz"]:.3g} Hz)')
         for row, rep in reports.items() for s in rep['structure'] if s['flagged']]
-    tail = ('; structure remains that no effect in the library explains: ' + ', '.join(left)) \
-        if left else '; no structure left above the noise'
-    return head + tail
+    blind = [f"the {row} row's {len(rep['residual_after'])} (an R² up to {limit:.2f} is noise)"
+             for row, rep in reports.items() if (limit := blind_to_structure(rep['structure'])) is not None]
+    tail = ''.join(f'; {what}: ' + ', '.join(rows) for what, rows in (
+        ('structure remains that no effect in the library explains', left),
+        ('too few held-out windows to tell structure from noise', blind)) if rows)
+    return head + (tail or ('' if undecided else '; no structure left above the noise'))
 
 
 #: the mechanical values a plant file must give (the rest default to Table C.2)
