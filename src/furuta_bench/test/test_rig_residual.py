@@ -78,10 +78,10 @@ def test_an_effect_the_plant_file_lacks_is_found_sized_and_kept_by_the_closed_lo
         tmp_path: pathlib.Path, changes: dict, effect: str | None, check) -> None:
     """Found with its size (within 5-10 %), kept, and the held-out prediction at least 10 % better.
 
-    The clean episodes (the file's own plant) keep nothing. The 2048-count encoders in the loop
-    bias the weak form's gain: a motor_gain_error of −0.2 to −0.3 % comes out at 6-7.5 of its
-    standard errors on every set here; it is never the first effect, and on the clean set the
-    closed-loop judgement does not keep it (it predicts one of the two episodes worse).
+    The clean episodes (the file's own plant) keep nothing: the weak form adds a dead band of
+    0.07 mNm there, which the closed-loop judgement does not keep (1.18 → 1.36 %NRMSE). No gain
+    beyond 0.5 % comes with any set (one fitted by least squares read −0.2 to −0.3 % on each,
+    the 2048-count encoders' noise fed back through the loop).
     """
     paths = synthetic_episodes(tmp_path / 'episodes', changes)
     doc = residual_on_rig(paths[:len(FIT)], paths[len(FIT):])
@@ -103,23 +103,27 @@ def test_on_the_qube_what_the_weak_form_adds_to_the_identified_plant_the_closed_
         tmp_path: pathlib.Path) -> None:
     """The real training episodes: six fitted, three held out, the identified plant as the base.
 
-    The weak form adds a motor gain (−3.5 % fitted with the rest, ±0.14 %), a spring that undoes
-    most of the identified one, a negative drag and a dead band of 0.43 mNm; in closed loop each
-    makes the held-out prediction worse (2.59 → 3.65, 3.08, 3.00 %NRMSE, measured), and the drag
-    and a negative pendulum-joint viscosity are no plant's. Nothing is kept, and structure
-    remains (the arm row against φ, a 0.1 Hz peak): what the library lacks.
+    The weak form cannot tell a gain error from a dead band of 1.2 mNm here (3.6 of evidence
+    each way beyond the other, rival_effects): neither is reported. It adds a spring that undoes
+    most of the identified one (−1.08e-3 against the file's +1.7e-3 Nm/rad), which in closed
+    loop makes the held-out prediction worse (2.59 → 2.96 %NRMSE, measured); a negative drag is
+    refused as no plant's, a negative pendulum-joint viscosity is not judged. Nothing is kept,
+    and structure remains (the arm row against u, a 0.2 Hz peak): what the library lacks.
     """
     doc = residual_on_rig([TRAIN[i] for i in (0, 4, 8, 12, 16, 22)], [TRAIN[i] for i in (2, 10, 18)])
     judged = {r['effect']: r for r in doc['closed_loop'][1:]}
     base = doc['closed_loop'][0]['nrmse_after']
     assert 2.0 < base < 3.2  # furuta predict scores these three 2.63 with its own kernel
-    gain = judged['motor_gain_error']
-    assert -0.08 < gain['physical']['gain_error'] < -0.02
-    assert gain['judged'] and not gain['kept'] and gain['nrmse_after'] > 1.2 * base
-    assert judged['position_spring']['physical']['spring_nm_per_rad'] < 0  # against the file's +1.7e-3
-    assert not judged['position_spring']['kept']
+    arm = doc['rows']['arm']
+    (undecided,) = arm['not_told_apart']
+    assert set(undecided['effects']) == {'motor_gain_error', 'drive_dead_band'}
+    assert not {'motor_gain_error', 'drive_dead_band'} & set(judged)  # not reported, not judged
+    spring = judged['position_spring']
+    assert spring['physical']['spring_nm_per_rad'] < 0  # against the file's +1.7e-3
+    assert spring['judged'] and not spring['kept'] and spring['nrmse_after'] > 1.1 * base
+    assert any(r['effect'] == 'quadratic_drag' and 'drives the arm' in r['reason'] for r in arm['refused'])
     assert not any(r['kept'] for r in judged.values())
-    flagged = [s['against'] for s in doc['rows']['arm']['structure'] if s['flagged']]
+    flagged = [s['against'] for s in arm['structure'] if s['flagged']]
     assert flagged and 'remains' in doc['verdict']
 
 
