@@ -52,7 +52,7 @@ def test_with_the_nominal_parameters_the_torque_reads_57_percent_too_small() -> 
     """The arm row adds a gain of the drive first, +57 % on every split of the episodes.
 
     With the nominal (QUBE-Servo 2) constants the voltage-derived torque is 1.57 times smaller
-    than the momenta of the nominal mechanics need: 0.568, 0.569 and 0.577 on the three ways of
+    than the momenta of the nominal mechanics need: 0.565, 0.571 and 0.574 on the three ways of
     holding one episode out, cutting the arm row's held-out error by 84-93 %. Either the v1's
     arm and pendulum or its motor constants differ from the nominal ones (SOURCE.txt: "assumed to
     match; identify to confirm"); a gain is the one effect that rescales them all. Asserted on
