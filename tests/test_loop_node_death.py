@@ -209,12 +209,20 @@ class Watcher:
         assert result.successful, result.reason
 
     def held(self, seconds: float) -> float:
-        """Spin ``seconds``; the largest |θ| on the plant's status meanwhile (1-2 Hz) [rad]."""
+        """Spin ``seconds``; the largest |θ| on the plant's status meanwhile (1-2 Hz) [rad].
+
+        Spun on until one status has come (at most 5 s more): plant_sim's comes once a second of
+        wall time, so a window of one second can fall between two (a fresh clone's graph pass got
+        none in its 1.0 s).
+        """
         since = time.monotonic()
         self.spin(seconds)
-        thetas = [abs(float(s[4]['theta'])) for s in self.statuses if s[1] == self.plant and s[0] > since]
-        assert thetas, f'no {self.plant} status'
-        return max(thetas)
+
+        def thetas() -> list[float]:
+            return [abs(float(s[4]['theta'])) for s in self.statuses if s[1] == self.plant and s[0] > since]
+        self.until(lambda: bool(thetas()), 5.0)
+        assert thetas(), f'no {self.plant} status'
+        return max(thetas())
 
     def close(self) -> None:
         """Destroy the node and shut its context down."""
