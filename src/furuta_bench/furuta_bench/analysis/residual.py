@@ -427,16 +427,17 @@ def fit_model(segs: list[Segment], added: list[Added], *, innovation: bool | Non
 
 
 def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple, grid: list,
-            mse_at_p: float) -> tuple[float | tuple, np.ndarray]:
+            mse_at_p: float, *, innovation: bool | None = None) -> tuple[float | tuple, np.ndarray]:
     """Move a grid value continuously to the least fitting error near it (fit data only).
 
     A scalar (a time constant) between its grid neighbours, on a log scale; a tuple (a bump's
     centre and width) by Nelder-Mead from the grid point, steps of a quarter of the width.
+    ``innovation`` as in :func:`fit_model`.
     """
     from scipy import optimize
 
     def mse(value: float | tuple) -> float:
-        return _fit_mse(fit, [*added, Added(name, value)])[0]
+        return _fit_mse(fit, [*added, Added(name, value)], innovation=innovation)[0]
 
     if isinstance(p, tuple):
         x0 = np.asarray(p, float)
@@ -458,7 +459,7 @@ def _refine(fit: list[Segment], added: list[Added], name: str, p: float | tuple,
             sol = optimize.minimize_scalar(lambda x: mse(math.exp(x)), bounds=(math.log(lo), math.log(hi)),
                                            method='bounded', options={'xatol': 1e-3})
             best = float(math.exp(sol.x)) if sol.fun < mse_at_p else p
-    return best, fit_model(fit, [*added, Added(name, best)])[0]
+    return best, fit_model(fit, [*added, Added(name, best)], innovation=innovation)[0]
 
 
 def _fit_mse(fit: list[Segment], added: list[Added], *,

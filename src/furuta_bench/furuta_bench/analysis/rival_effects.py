@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import math
 
-from scipy import optimize
-
 from furuta_bench.analysis import residual as rs
 from furuta_bench.analysis.effect_checks import MIN_SIZE_IN_STD, size_in_std
 
@@ -43,13 +41,7 @@ def profiled(fit: list, added: list, name: str, *, innovation: bool) -> tuple[rs
     grid = effect.grid(fit)
     p = min(grid, key=mse)
     if effect.refine and p is not None:
-        values = sorted(float(g) for g in grid) if not isinstance(p, tuple) else None
-        if values and len(values) > 1:
-            i = values.index(float(p))
-            lo, hi = math.log(values[max(i - 1, 0)]), math.log(values[min(i + 1, len(values) - 1)])
-            sol = optimize.minimize_scalar(lambda x: mse(math.exp(x)), bounds=(lo, hi), method='bounded',
-                                           options={'xatol': 1e-3})
-            p = float(math.exp(sol.x)) if sol.fun < mse(p) else p
+        p, _ = rs._refine(fit, added, name, p, grid, mse(p), innovation=innovation)
     return rs.Added(name, p), mse(p)
 
 
