@@ -49,6 +49,8 @@ def size(effect: dict) -> str:
     if effect['effect'] == 'motor_gain_error':
         return f'{100 * p["gain_error"]:+.1f} %'
     if effect['effect'] == 'friction_level':
+        return f'×{p["level_factor"]:.3f}: ΔF_c {1e3 * p["dF_c_pos"]:+.2f}/{1e3 * p["dF_c_neg"]:+.2f} mNm'
+    if effect['effect'] == 'friction_level_per_direction':
         return f'ΔF_c {1e3 * p["dF_c_pos"]:+.2f}/{1e3 * p["dF_c_neg"]:+.2f} mNm'
     return ', '.join(f'{k} {v:.3g}' for k, v in p.items())
 

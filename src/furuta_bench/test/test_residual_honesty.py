@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ from furuta_bench.analysis.effect_checks import (
     size_in_std,
 )
 from furuta_bench.analysis.residual_report import format_furuta, furuta_json
-from furuta_bench.analysis.rival_effects import MIN_RIVAL_EVIDENCE, rival_evidence
+from furuta_bench.analysis.rival_effects import MIN_RIVAL_EVIDENCE, profiled, rival_evidence
 from furuta_bench.sim.closedloop_runs import pair_scenarios, tape_run
 from furuta_bench.sim.lockstep import simulate
 from furuta_friction.params import FrictionParams
@@ -56,17 +57,21 @@ def scaled_levels(k: float) -> dict:
 
 
 @pytest.mark.parametrize(('k', 'counts', 'decimate'), [(k, c, d) for k in (0.7, 1.4)
-                                                      for c, d in ((4096, 10), (4096, 20), (2048, 10))])
+                                                      for c, d in ((4096, 10), (4096, 20), (2048, 10),
+                                                                   (2048, 20))])
 def test_a_friction_level_off_the_models_is_found_as_friction_level(k: float, counts: int,
                                                                     decimate: int) -> None:
     """Coulomb and stiction k× the model's: friction_level alone, ΔF_c± within 10 % of (k − 1) F_c±.
 
-    Measured (docs/residual_closed_loop.md): within 7 %. Without the span check ×1.3 came out as
-    a friction_bump centred −143 rad wide 408 rad (the arm covers ±1.2 rad) and ×0.7 as a
+    Measured (docs/residual_closed_loop.md): within 6 % (×1.377 at 2048 counts, 500 Hz; there
+    a level on four parameters lost to a gain on one, −26 %, and an input lag held without the
+    command's innovation came beside the one-factor level). Without the span check ×1.3 came out
+    as a friction_bump centred −143 rad wide 408 rad (the arm covers ±1.2 rad) and ×0.7 as a
     1-per-revolution position_friction, of which the runs cover under half a period; with the
-    gain fitted by least squares ×1.4 came with a −6 % gain beside it. On 2048 counts at
-    500 Hz the arm slides through too few windows (v_stick 0.31 rad/s; 72 held out at ×1.4)
-    and a level is taken for a gain: not tested, said in the docs.
+    gain fitted by least squares ×1.4 came with a −6 % gain beside it. ×1.3 on 2048 counts at
+    500 Hz is read as a gain: not tested, said in the docs, where
+    benchmarks/bench_level_or_gain.py shows that there the true change itself does not beat a
+    gain on held-out error (the recorded command's sampling noise).
     """
     fit, val = pair(changes=scaled_levels(k), counts=counts, decimate=decimate)
     report = wf.find_furuta([fit], [val], plant=PLANT)
@@ -129,25 +134,27 @@ def test_on_the_clean_runs_no_candidate_reaches_the_size_threshold() -> None:
                 for name, effect in rs.REGISTRY.items():
                     if not effect.applies_to(kind) or name == 'input_delay':  # on an integer grid
                         continue
-                    grid = effect.grid(f)
-                    p = min(grid, key=lambda g: rs._fit_mse(f, [rs.Added(name, g)])[0])
-                    if effect.refine and p is not None:
-                        p, _ = rs._refine(f, [], name, p, grid, rs._fit_mse(f, [rs.Added(name, p)])[0])
-                    (e,) = rs._report(f, v, [rs.Added(name, p)], [], 1.0)['added']
+                    best, _ = profiled(f, [], name)
+                    (e,) = rs._report(f, v, [best], [], 1.0)['added']
                     sizes[(seed, decimate, kind, name)] = size_in_std(e, f, [e])
-    assert len(sizes) == 2 * 2 * 13
+    assert len(sizes) == 2 * 2 * 14
     over = {k: round(v, 1) for k, v in sizes.items() if v >= MIN_SIZE_IN_STD}
     assert over == {}, over
 
 
 def test_a_refused_family_is_said_in_the_text_and_the_json() -> None:
-    """The ×1.3 levels: the bump the search took first is named with its reason, in both outputs."""
-    fit, val = pair(changes=scaled_levels(1.3))
+    """The ×1.4 levels: the gain the search tried beside the level is named with its reason, in both outputs.
+
+    Measured: its size 3.9 standard errors, under MIN_SIZE_IN_STD (the second-effect rule).
+    """
+    fit, val = pair(changes=scaled_levels(1.4))
     report = wf.find_furuta([fit], [val], plant=PLANT)
+    assert [e['effect'] for e in report['rows']['arm']['added']] == ['friction_level']
     (refused,) = report['rows']['arm']['refused']
-    assert refused['effect'] == 'friction_bump' and 'outside the span of φ covered' in refused['reason']
+    assert refused['effect'] == 'motor_gain_error'
+    assert re.fullmatch(r'its size is [\d.]+ standard errors \(under 6\)', refused['reason']), refused
     assert furuta_json(report)['rows']['arm']['refused'] == [refused]
-    assert f'refused friction_bump: {refused["reason"]}' in format_furuta(report)
+    assert f'refused motor_gain_error: {refused["reason"]}' in format_furuta(report)
 
 
 def test_the_structure_left_is_tested_against_the_command_time_and_friction_too() -> None:

@@ -58,13 +58,15 @@ def _estimator_values(name: str, ph: dict, friction: FrictionParams) -> dict:
     if name == 'viscous_friction':
         b = float(ph['viscous_nm_s_per_rad'])
         return {f'F_v_{side}': max(0.0, getattr(friction, f'F_v_{side}') + b) for side in ('pos', 'neg')}
-    if name == 'friction_level':  # stiction moves with the Coulomb level it sits on
+    if name in ('friction_level', 'friction_level_per_direction'):
         out = {}
         for side in ('pos', 'neg'):
             dc = float(ph[f'dF_c_{side}'])
             f_c = max(0.0, getattr(friction, f'F_c_{side}') + dc)
             out[f'F_c_{side}'] = f_c
-            out[f'F_s_{side}'] = max(f_c, getattr(friction, f'F_s_{side}') + dc, 1e-9)
+            # per direction, stiction moves with the Coulomb level it sits on
+            ds = float(ph.get(f'dF_s_{side}', dc))
+            out[f'F_s_{side}'] = max(f_c, getattr(friction, f'F_s_{side}') + ds, 1e-9)
             out[f'F_v_{side}'] = max(0.0, getattr(friction, f'F_v_{side}') + float(ph[f'dF_v_{side}']))
         return out
     return {}

@@ -192,8 +192,8 @@ class Effect:
     time constant, a bump's centre and width), and ``unit_coefficient`` makes the one column
     enter with coefficient 1 (a lagged drive's output is the lagged command itself).
     ``rivals`` names families that can stand in for this one on some data (a search's
-    ``settle`` decides between them). ``through_command`` marks a static map of the
-    closed-loop command (a gain, a dead band), whose columns share the row's noise: a model
+    ``settle`` decides between them). ``through_command`` marks a map of the closed-loop
+    command (a gain, a dead band, a lag), whose columns share the row's noise: a model
     holding one is fitted with the segment's ``command_innovation`` as a free nuisance column
     (:func:`fit_model`).
     """

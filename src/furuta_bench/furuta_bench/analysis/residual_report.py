@@ -34,10 +34,11 @@ def format_report(report: dict) -> str:
         for c in step['candidates'][:5]:
             if 'reduction' in c:
                 p = '' if c['param'] is None else f' (at {format_param(c["param"])})'
-                lines.append(f'      {c["effect"]:<24}{p:<16} held-out error −{100 * c["reduction"]:5.1f} %'
-                             f'  BIC gain {c["heldout_bic_gain"]:9.1f}')
+                change = -100 * c['reduction']  # a candidate can raise the held-out error too
+                lines.append(f'      {c["effect"]:<29}{p:<16} held-out error {"−+"[change > 0]}'
+                             f'{abs(change):5.1f} %  BIC gain {c["heldout_bic_gain"]:9.1f}')
             else:
-                lines.append(f'      {c["effect"]:<24} {c["note"]}')
+                lines.append(f'      {c["effect"]:<29} {c["note"]}')
     for e in report['added']:
         phys = ', '.join(f'{k} = {v:.4g}' for k, v in e['physical'].items())
         coefs = ', '.join(f'{k.split(".")[-1]} = {v:.3g} ± {e["std"][k]:.2g}'

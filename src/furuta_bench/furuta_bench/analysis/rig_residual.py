@@ -103,9 +103,9 @@ def plant_changes(effect: str, physical: dict, p: np.ndarray) -> dict | None:
         return {'gain_error': ph['gain_error']}
     if effect == 'input_lag':
         return {'lag_s': ph['lag_s']}
-    if effect == 'friction_level':
-        return {'friction': {f'{kind}_{side}': ph[f'dF_{level}_{side}'] for side in ('pos', 'neg')
-                             for kind, level in (('F_c', 'c'), ('F_s', 'c'), ('F_v', 'v'))}}
+    if effect in ('friction_level', 'friction_level_per_direction'):  # F_s with F_c where not its own
+        return {'friction': {f'{kind}_{side}': ph.get(f'd{kind}_{side}', ph[f'dF_c_{side}'])
+                             for side in ('pos', 'neg') for kind in ('F_c', 'F_s', 'F_v')}}
     if effect == 'viscous_friction':
         return {'friction': {'F_v_pos': ph['viscous_nm_s_per_rad'], 'F_v_neg': ph['viscous_nm_s_per_rad']}}
     mapped = effect_as_plant_effects(effect, ph)

@@ -28,11 +28,12 @@ from furuta_bench.analysis.effect_checks import MIN_SIZE_IN_STD, size_in_std
 MIN_RIVAL_EVIDENCE = MIN_SIZE_IN_STD ** 2
 
 
-def profiled(fit: list, added: list, name: str, *, innovation: bool) -> tuple[rs.Added, float]:
+def profiled(fit: list, added: list, name: str, *, innovation: bool | None = None) -> tuple[rs.Added, float]:
     """The family ``name`` at its best grid value (refined) beside ``added``, and the fitting MSE.
 
     ``innovation``: with the command's innovation as a nuisance column or without
-    (residual.fit_model), the same for every model a comparison holds.
+    (residual.fit_model; None: as the model's effects say), the same for every model a
+    comparison holds.
     """
     effect = rs.REGISTRY[name]
 

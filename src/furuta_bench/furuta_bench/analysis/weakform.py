@@ -239,7 +239,8 @@ def furuta_segments(run: Run, plant: FurutaParams, *, friction: FrictionParams |
         signals['friction_shape'] = steady_friction(phi_dot_s, friction, friction_model)
         y_arm = y_arm - psi @ signals['friction_shape']
         base, names = np.zeros((len(centres), 0)), ()
-        known.update(F_c_pos=friction.F_c_pos, F_c_neg=friction.F_c_neg)
+        known.update({f'{n}_{side}': getattr(friction, f'{n}_{side}')
+                      for n in ('F_c', 'F_s', 'F_v') for side in ('pos', 'neg')})
     slow = (np.abs(phi_dot_s) < v_stick).astype(float)
     sliding = np.asarray((psi != 0).astype(float) @ slow) == 0
     arm = WeakSegment(run.source, 'furuta_arm', centres, np.asarray(y_arm), base, names, signals,
@@ -376,6 +377,13 @@ def _level_columns(signals: dict) -> np.ndarray:
     return np.column_stack([pos, -neg, vc * pos, vc * neg])
 
 
+def _scaled_levels(c: np.ndarray, p: None, m: dict) -> dict:
+    """friction_level's factor and what it moves each of the model's levels by [Nm, Nm s/rad]."""
+    s = float(c[0])
+    return {'level_factor': 1.0 + s, **{f'd{n}_{side}': s * m.get(f'{n}_{side}', math.nan)
+                                        for n in ('F_c', 'F_s', 'F_v') for side in ('pos', 'neg')}}
+
+
 def _harmonic_grid(classic):
     """A harmonic family's grid, on the Furuta rows only the harmonics the runs resolve."""
     return lambda segs: resolvable_harmonics(segs, classic(segs)) if segs[0].kind in ROW_KINDS \
@@ -407,9 +415,12 @@ def _register_weak_forms() -> None:
                                  input_based=True, through_command=True,
                                  rivals=('drive_dead_band',)),
         # the drive's output is the lagged (delayed) command itself: coefficient 1, or a lag
-        # and its coefficient trade off (u − lag_τ u ≈ τ u̇ for a slow u) and neither is found
-        'input_lag': dict(weak=_weak_lag, input_based=True, refine=True, unit_coefficient=True),
-        'input_delay': dict(weak=_weak_delay, input_based=True, unit_coefficient=True),
+        # and its coefficient trade off (u − lag_τ u ≈ τ u̇ for a slow u) and neither is found;
+        # a map of the command, its column carries the command's noise as a gain's does
+        'input_lag': dict(weak=_weak_lag, input_based=True, refine=True, unit_coefficient=True,
+                          through_command=True),
+        'input_delay': dict(weak=_weak_delay, input_based=True, unit_coefficient=True,
+                            through_command=True),
         'pendulum_joint_friction': dict(
             weak=lambda s, p: (('pend_viscous', 'pend_coulomb'), np.column_stack(
                 [s.signals['theta_dot_c'], np.sign(s.signals['theta_dot'])])),
@@ -444,9 +455,15 @@ def _register_weak_forms() -> None:
         physical=lambda c, p, m: {'bump_amplitude': float(c[0]) / (
             1.0 if m.get('row') in ROW_KINDS else rs.coulomb_level(m)),
             'bump_centre_rad': p[0], 'bump_width_rad': p[1]}))
-    # the model's friction levels are off: Coulomb and viscous corrections per direction
+    # the model's friction levels are off by one factor (wear, temperature, a lubricant: Coulomb,
+    # stiction and viscous move together), one parameter where few windows slide; or per
+    # direction and kind, four
     rs.register(rs.Effect(
-        'friction_level', "friction levels other than the model's: ΔF_c± sgn φ̇ + ΔF_v± φ̇",
+        'friction_level', "the model's friction levels (1 + s) times theirs: s F(φ̇)",
+        lambda s, p: ((), np.zeros((len(s), 0))), applies=lambda k: False,
+        weak=lambda s, p: (('scale',), _shape(s)[:, None]), physical=_scaled_levels))
+    rs.register(rs.Effect(
+        'friction_level_per_direction', "friction levels other than the model's: ΔF_c± sgn φ̇ + ΔF_v± φ̇",
         lambda s, p: ((), np.zeros((len(s), 0))), applies=lambda k: False,
         weak=lambda s, p: (('dF_c_pos', 'dF_c_neg', 'dF_v_pos', 'dF_v_neg'), _level_columns(s.signals)),
         physical=lambda c, p, m: {'dF_c_pos': float(c[0]), 'dF_c_neg': float(c[1]),
