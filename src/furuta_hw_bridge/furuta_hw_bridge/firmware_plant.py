@@ -62,13 +62,13 @@ class FirmwareProcess:
 
     def __init__(self, binary: str, *, rate_hz: int = 1000, watchdog_ms: int = 50,
                  supply_mv: int = 12000, arm_cpr: int = 4096, pendulum_cpr: int = 4096,
-                 link: str = '') -> None:
+                 dead_band_mv: int = 0, link: str = '') -> None:
         if not binary or not os.access(binary, os.X_OK):
             raise FirmwareError(f'firmware = {binary!r}: not an executable; build it with `make setup` '
                                 f'(or make -C src/furuta_hw_bridge/firmware native) and name it in '
                                 f'{FIRMWARE_ENV} or --firmware')
         self.config = {'rate_hz': rate_hz, 'watchdog_ms': watchdog_ms, 'supply_mv': supply_mv,
-                       'arm_cpr': arm_cpr, 'pendulum_cpr': pendulum_cpr}
+                       'arm_cpr': arm_cpr, 'pendulum_cpr': pendulum_cpr, 'dead_band_mv': dead_band_mv}
         args = [binary] + [a for k, v in self.config.items() for a in (f'--{k.replace("_", "-")}', str(v))]
         self._start(args + (['--link', link] if link else []))
 
@@ -155,6 +155,10 @@ class ImageProcess(FirmwareProcess):
         self.config = {'rate_hz': info.rate_hz, 'watchdog_ms': info.watchdog_ms, 'supply_mv': info.supply_mv,
                        'arm_cpr': info.arm_counts_per_rev, 'pendulum_cpr': info.pendulum_counts_per_rev}
         for name, value in expected.items():
+            if value is not None and name not in self.config:  # not in the info frame: config.h's
+                self.close()
+                raise FirmwareError(f'{name} = {value}: the image does not report it; set it in '
+                                    'boards/mega2560/config.h and build the image again')
             if value is not None and value != self.config[name]:
                 self.close()
                 raise FirmwareError(f'{name} = {value}: the image was built with {self.config[name]} '
@@ -175,7 +179,11 @@ class FirmwarePlant(PacedPlant):
     def __init__(self, firmware: FirmwareProcess, *, x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.0),
                  release_after: int = 100, scaling: DeviceScaling | None = None,
                  on_release: Callable[[], None] | None = None,
-                 on_trip: Callable[[float], None] | None = None) -> None:
+                 on_trip: Callable[[float], None] | None = None,
+                 hbridge_dead_band_v: float = 0.0) -> None:
+        if not (math.isfinite(hbridge_dead_band_v) and hbridge_dead_band_v >= 0.0):
+            raise ValueError(f'hbridge_dead_band_v = {hbridge_dead_band_v!r}: must be a voltage >= 0')
+        self.hbridge_dead_band_v = hbridge_dead_band_v
         self.lift_to = x0 if firmware.resets_on_open else None
         if self.lift_to is not None:
             x0 = (x0[0], 0.0, math.pi, 0.0)
@@ -206,10 +214,16 @@ class FirmwarePlant(PacedPlant):
         return text + (f', e-stop pressed {self.estop_presses}x' if self.estop_presses else '')
 
     def torque(self) -> float:
-        """The DC motor's torque at the firmware's output; none while the output is disabled."""
+        """The DC motor's torque at the firmware's output; none while the output is disabled.
+
+        The H-bridge loses the first ``hbridge_dead_band_v`` of its output (``V − clip(V, −b, b)``),
+        what the firmware's ``dead_band_mv`` gives back.
+        """
         if not self.enabled:
             return 0.0
-        return self.scaling.hbridge_torque(self.duty * self.supply_v, self.plant.state[1])
+        volts = self.duty * self.supply_v
+        volts -= max(-self.hbridge_dead_band_v, min(self.hbridge_dead_band_v, volts))
+        return self.scaling.hbridge_torque(volts, self.plant.state[1])
 
     def device_period(self, now: float) -> None:
         """One firmware period: counters and clock in, H-bridge output out, the plant advanced."""
@@ -265,14 +279,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--watchdog-ms', type=int, help='the firmware\'s command watchdog [ms] (native: 50)')
     parser.add_argument('--supply-mv', type=int, help='H-bridge supply [mV] (native: 12000)')
     parser.add_argument('--counts-per-rev', type=int, help='both encoders, x4 decoded (native: 4096)')
+    parser.add_argument('--dead-band-mv', type=int,
+                        help="the firmware's PWM offset: added to a nonzero command (native: 0)")
+    parser.add_argument('--hbridge-dead-band-v', type=float, default=0.0,
+                        help='the simulated H-bridge loses this much of its output voltage [V]')
     parser.add_argument('--theta0', type=float, default=0.1, help='initial θ [rad] (held there)')
     parser.add_argument('--link', default='', help='create a symlink to the device at this path')
     parser.add_argument('--release-after', type=int, default=100,
                         help='hold the pendulum until the output was enabled this many periods')
     parser.add_argument('--realtime-priority', type=int, default=0, help='SCHED_FIFO priority 1-99')
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.hbridge_dead_band_v) and args.hbridge_dead_band_v >= 0.0):
+        parser.error(f'--hbridge-dead-band-v = {args.hbridge_dead_band_v!r}: must be a voltage >= 0')
     config = {'rate_hz': args.rate, 'watchdog_ms': args.watchdog_ms, 'supply_mv': args.supply_mv,
-              'arm_cpr': args.counts_per_rev, 'pendulum_cpr': args.counts_per_rev}
+              'arm_cpr': args.counts_per_rev, 'pendulum_cpr': args.counts_per_rev,
+              'dead_band_mv': args.dead_band_mv}
     try:
         report = set_fifo_priority(args.realtime_priority)
         if args.simavr:
@@ -283,6 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FirmwareError) as exc:
         parser.error(str(exc))
     plant = FirmwarePlant(firmware, x0=(0.0, 0.0, args.theta0, 0.0), release_after=args.release_after,
+                          hbridge_dead_band_v=args.hbridge_dead_band_v,
                           on_release=lambda: print('released', flush=True),
                           on_trip=lambda s: print('output disabled by the firmware (its watchdog or '
                                                   f'the e-stop), {s * 1e3:.1f} ms on its clock after '

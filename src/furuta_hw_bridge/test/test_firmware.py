@@ -260,6 +260,56 @@ def test_the_estop_zeroes_at_once_and_only_a_new_command_drives_again(firmware: 
         bench.close()
 
 
+def test_the_pwm_offset_gives_back_the_bridges_dead_band(firmware: str, tmp_path: pathlib.Path) -> None:
+    """``--dead-band-mv 300``: a nonzero command gets 0.3 V in its own direction; zero stays zero.
+
+    The duty is (V ± 0.3 V) / 12 V, still clamped to ±1. Behind an H-bridge that loses its
+    first 0.3 V (FirmwarePlant's ``hbridge_dead_band_v``) the motor then gets the commanded
+    6 V; without the offset it gets 5.7 V, 5 % of the torque lost.
+    """
+    duties = {}
+    for offset_mv in (300, 0):
+        (tmp_path / str(offset_mv)).mkdir()
+        bench = Bench(firmware, tmp_path / str(offset_mv), rate_hz=1000, watchdog_ms=50, supply_mv=12000,
+                      dead_band_mv=offset_mv)
+        try:
+            outputs = []
+            for seq, mv in enumerate((6000, -6000, 0, 11800)):
+                bench.send(VoltageCommandFrame(seq, mv))
+                outputs.append(bench.period()[:2])
+            bench.send(CommandFrame(9, -32767))  # the thesis board's -10 V
+            outputs.append(bench.period()[:2])
+            duties[offset_mv] = outputs
+            if offset_mv:
+                bridge = FirmwarePlant(bench.fw, hbridge_dead_band_v=0.3)
+                bench.send(VoltageCommandFrame(10, 6000))
+                bridge.duty, bridge.enabled = bench.period()[:2]
+                with_offset = bridge.torque()
+        finally:
+            bench.close()
+    assert all(enabled for _, enabled in duties[300])
+    np.testing.assert_allclose([d for d, _ in duties[300]], [0.525, -0.525, 0.0, 1.0, -10.3 / 12.0],
+                               atol=1e-4)
+    np.testing.assert_allclose([d for d, _ in duties[0]], [0.5, -0.5, 0.0, 11.8 / 12.0, -10.0 / 12.0],
+                               atol=1e-4)
+    scaling = bridge.scaling
+    np.testing.assert_allclose(with_offset, scaling.hbridge_torque(6.0, 0.0), rtol=1e-3)
+    bridge.duty = 0.5  # the same command without the offset: the bridge keeps 0.3 V of it
+    np.testing.assert_allclose(bridge.torque(), scaling.hbridge_torque(5.7, 0.0), rtol=1e-6)
+
+
+def test_a_bad_dead_band_is_refused_by_name(firmware: str) -> None:
+    """Out of range for the native build, or a negative simulated bridge band: named with the value."""
+    with pytest.raises(FirmwareError, match=r'--dead-band-mv = -1: must be an integer in \[0, 32767\]'):
+        FirmwareProcess(firmware, dead_band_mv=-1)
+    fw = FirmwareProcess(firmware)
+    try:
+        with pytest.raises(ValueError, match=r'hbridge_dead_band_v = -0.1: must be a voltage >= 0'):
+            FirmwarePlant(fw, hbridge_dead_band_v=-0.1)
+    finally:
+        fw.close()
+
+
 def test_the_board_says_what_it_is_and_reports_theta_pi_hanging(firmware: str,
                                                                  tmp_path: pathlib.Path) -> None:
     """The info frame carries the configuration; hanging reads θ = π exactly, φ = 0.

@@ -1,7 +1,7 @@
 // furuta_firmware_host: the firmware's logic (src/) built natively over the host hardware layer.
 //
 //   furuta_firmware_host [--link PATH] [--rate-hz N] [--watchdog-ms N] [--supply-mv N]
-//                        [--arm-cpr N] [--pendulum-cpr N]
+//                        [--arm-cpr N] [--pendulum-cpr N] [--dead-band-mv N]
 //       the board: prints the pty's device path as the first line on stderr, then runs one device
 //       period per record from the plant on stdin (hardware_host.h), until stdin ends.
 //   furuta_firmware_host --codec
@@ -126,6 +126,7 @@ int main(int argc, char** argv) {
       static_cast<uint16_t>(option(argc, argv, "--supply-mv", 12000, 1000, 32767)),
       static_cast<uint16_t>(option(argc, argv, "--rate-hz", 1000, 10, 10000)),
       static_cast<uint16_t>(option(argc, argv, "--watchdog-ms", 50, 1, 60000)),
+      static_cast<uint16_t>(option(argc, argv, "--dead-band-mv", 0, 0, 32767)),
   };
   furuta::HostHardware hw(text_option(argc, argv, "--link"));
   fprintf(stderr, "%s\n", hw.device_path());

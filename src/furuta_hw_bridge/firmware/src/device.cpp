@@ -42,7 +42,12 @@ void Device::on_frame(const uint8_t* frame, size_t length) {
 }
 
 float Device::commanded_duty() const {
-  const float duty = static_cast<float>(voltage_mv_) / static_cast<float>(config_.supply_mv);
+  // the bridge's drivers and the motor's start-up voltage swallow the first dead_band_mv of a
+  // command: adding them in the command's direction gives the motor what was asked (zero stays zero)
+  int32_t mv = voltage_mv_;
+  if (mv > 0) mv += config_.dead_band_mv;
+  if (mv < 0) mv -= config_.dead_band_mv;
+  const float duty = static_cast<float>(mv) / static_cast<float>(config_.supply_mv);
   return duty > 1.0f ? 1.0f : (duty < -1.0f ? -1.0f : duty);
 }
 

@@ -1,6 +1,7 @@
 // The firmware's logic, board-independent: sample both encoders at the device rate, send an
 // encoder sensor frame every period, answer info requests, drive the H-bridge with the commanded
-// voltage as PWM scaled by the supply voltage, and zero the output when no valid command came
+// voltage as PWM scaled by the supply voltage (a nonzero command plus the H-bridge's dead band in its
+// own direction, the dead-zone inverse), and zero the output when no valid command came
 // for the watchdog period or while the e-stop is pressed (both flagged in the sensor frame).
 #pragma once
 
@@ -17,6 +18,7 @@ struct DeviceConfig {
   uint16_t supply_mv;
   uint16_t rate_hz;
   uint16_t watchdog_ms;
+  uint16_t dead_band_mv;  // what the H-bridge loses of every command: added to a nonzero one
 };
 
 constexpr uint8_t kFirmwareMajor = 1;

@@ -12,6 +12,7 @@ constexpr uint32_t kPendulumCountsPerRev = 4096;
 constexpr uint16_t kSupplyMillivolts = 12000;     // H-bridge supply: duty = commanded volts / this
 constexpr uint16_t kRateHz = 1000;                // sample and frame rate
 constexpr uint16_t kWatchdogMs = 50;              // zero the output after this long without a command
+constexpr uint16_t kDeadBandMillivolts = 0;       // the H-bridge's dead band: added to a nonzero command
 constexpr uint32_t kBaud = 1000000;               // exact at 16 MHz; 921600 is 3.5 % off there
 constexpr uint32_t kPwmHz = 20000;                // above hearing; TOP = 16 MHz / (2 kPwmHz) = 400 steps
 

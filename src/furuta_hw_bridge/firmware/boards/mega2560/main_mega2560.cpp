@@ -10,7 +10,7 @@ namespace {
 furuta::Mega2560Hardware hardware;
 const furuta::DeviceConfig kConfig{furuta::board::kArmCountsPerRev, furuta::board::kPendulumCountsPerRev,
                                    furuta::board::kSupplyMillivolts, furuta::board::kRateHz,
-                                   furuta::board::kWatchdogMs};
+                                   furuta::board::kWatchdogMs, furuta::board::kDeadBandMillivolts};
 furuta::Device device(hardware, kConfig);
 
 }  // namespace
