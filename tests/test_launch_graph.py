@@ -113,17 +113,23 @@ def test_the_lockstep_bench_on_a_plant_file_is_the_runner_on_that_plant(
     assert abs(table_c2_lq.Q11 / twin.Q11 - 1) > 0.03
 
 
+@pytest.mark.parametrize('on_time', [False, pytest.param(True, marks=pytest.mark.realtime)],
+                         ids=['any_machine', 'machine_keeping_time'])
 def test_the_composed_bench_launch_in_real_time_holds_and_scores_its_windows(
-        ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
+        ros_env: dict[str, str], tmp_path: pathlib.Path, on_time: bool) -> None:
     """bench.launch.yaml composed:=true in real time at 1 kHz: zero and step windows, recorded, scored.
 
     At ``realtime_priority:=50``, the remedy the docs give for a real-time run on a busy machine.
     Real time loses periods: the bag holds each window's states, and those the recording lacks
     (a tick that came late, a state the recorder lost) are counted by the scorer and said; the
-    zero window held near upright, the step followed as the lockstep runner follows it. Measured
-    beside two nice-19 busy loops: step Q11 9-13 % above the runner's at priority 50 (three runs;
-    +1 % on an idle machine), +65 % at normal scheduling, where a step window also held only 1953
-    of its 3000 states (gaps up to 118 ms); so Q11 within 25 %, and at least a third of the states.
+    zero window held near upright, the step followed. Measured beside two nice-19 busy loops:
+    step Q11 2-13 % above the lockstep runner's at priority 50 in eight runs (+1 % on an idle
+    machine), +65 % at normal scheduling. The priority did not keep the loop's time every
+    time on this shared machine: in three more loaded runs plant_sim missed 10-12 % of its
+    periods, and the step window held 852-1411 of its 3000 states and scored −2 % to +89 %.
+    So on any machine (the suite's case) the step followed within a factor 3 (a loop that does
+    not follow it scores 0.62 rad², 6× the runner's 0.105); where the machine keeps the loop's
+    time (``-m realtime``) within 25 %, and at least a third of the states recorded.
     """
     bag = tmp_path / 'bag'
     lines = run_bench_launch(ros_env, tmp_path, 'composed:=true', 'model:=lugre_freidovich',
@@ -136,7 +142,7 @@ def test_the_composed_bench_launch_in_real_time_holds_and_scores_its_windows(
     for w in windows.values():  # 3 s at 1 kHz of the node clock
         said = [p for p in problems if f'window {w.cycle}/' in p and 'states missing' in p]
         lost = sum(int(re.search(r'(\d+) states missing', p).group(1)) for p in said)
-        assert 2500 <= w.samples + lost <= 3100 and w.samples >= 1000, (w, problems)
+        assert 2500 <= w.samples + lost <= 3100 and w.samples >= (1000 if on_time else 1), (w, problems)
     # the lockstep runner's step window after 1 s of settling (real-time stamps are the wall clock's,
     # so the runner's twin of a window cannot be found by its stamps)
     runner = simulate(scenario=Scenario(duration=4.0).with_changes(**{
@@ -147,7 +153,10 @@ def test_the_composed_bench_launch_in_real_time_holds_and_scores_its_windows(
           f'{problems}')
     assert windows['zero'].Q11 < 1e-3  # held: standing still at the top
     # followed as the lockstep runner follows it: real time differs by the periods it missed
-    np.testing.assert_allclose(windows['step'].Q11, runner, rtol=0.25)
+    if on_time:
+        np.testing.assert_allclose(windows['step'].Q11, runner, rtol=0.25)
+    else:
+        assert runner / 3 < windows['step'].Q11 < 3 * runner, (windows['step'], runner)
 
 
 def test_ctrl_c_stops_every_node(ros_env: dict[str, str], tmp_path: pathlib.Path) -> None:
