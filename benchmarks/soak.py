@@ -167,6 +167,7 @@ class SoakResult:
     """What a soak measured; each criterion it missed is in ``over_limits`` or ``incomplete``."""
 
     minutes: float
+    baseline_s: float  # memory and CPU measured from then on
     rate_hz: float
     composed: bool  # the four loop nodes in one process
     windows_planned: int
@@ -174,7 +175,7 @@ class SoakResult:
     windows_with_gaps: int
     rss: dict[str, tuple[int, int, float]]  # name: (KiB at the baseline, largest after, growth %)
     nice: dict[str, int]  # name: its nice value (the bench and its recorder below the loop)
-    sched: dict[str, tuple[float, float]]  # name: (ran, waited for a CPU) [% of one core] after 60 s
+    sched: dict[str, tuple[float, float]]  # name: (ran, waited for a CPU) [% of one core] after the baseline
     missed_first: float
     missed_last: float
     span_s: float
@@ -192,10 +193,13 @@ class SoakResult:
 
 
 def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 'same_stamp',
-             rate_hz: float = 1000.0, composed: bool = False) -> SoakResult:
+             rate_hz: float = 1000.0, composed: bool = False,
+             baseline_s: float = BASELINE_S) -> SoakResult:
     """Run the soak (module docstring) at ``rate_hz`` on DDS ``domain``, its bag under ``workdir``.
 
     ``composed``: the four loop nodes in one process (furuta_bench's composed_graph).
+    ``baseline_s``: memory and CPU are measured from then on (a soak shorter than the first
+    minute needs an earlier one).
     """
     duration_s, repeats = plan(minutes)
     windows = len(CYCLES) * len(SCHEMES) * repeats
@@ -252,14 +256,14 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
                         f'{missed_first:.3f} % in the first')
     rss = {}
     for label, series in samples.items():
-        growth = rss_growth_percent(series, BASELINE_S)
-        later = [kib for t, kib in series if t >= BASELINE_S]
+        growth = rss_growth_percent(series, baseline_s)
+        later = [kib for t, kib in series if t >= baseline_s]
         rss[label] = (later[0] if later else 0, max(later) if later else 0, growth)
         if not growth < RSS_LIMIT_PERCENT:
-            over_limits.append(f'{label}: resident memory grew {growth:.1f} % after the first minute')
+            over_limits.append(f'{label}: resident memory grew {growth:.1f} % after {baseline_s:g} s')
     sched = {}
     for label, series in sched_samples.items():
-        later = [x for x in series if x[0] >= BASELINE_S]
+        later = [x for x in series if x[0] >= baseline_s]
         if len(later) >= 2 and later[-1][0] > later[0][0]:
             wall_ns = (later[-1][0] - later[0][0]) * 1e9
             sched[label] = tuple(100.0 * (later[-1][k] - later[0][k]) / wall_ns for k in (1, 2))
@@ -294,8 +298,8 @@ def run_soak(minutes: float, *, domain: int, workdir: pathlib.Path, sync: str = 
     faults = {text: (t - start_ns) * 1e-9 for text, t in watch.faults.items()}
     over_limits += [f'controller fault {t:.0f} s after the start: {text}' for text, t in faults.items()]
     theta_max = max((abs(theta) for _, theta in watch.theta), default=float('nan'))
-    return SoakResult(minutes, rate_hz, composed, windows, len(good), len(gaps), rss, nice, sched,
-                      missed_first, missed_last, span_s, recorded, theta_max, fell_after_s, faults,
+    return SoakResult(minutes, baseline_s, rate_hz, composed, windows, len(good), len(gaps), rss, nice,
+                      sched, missed_first, missed_last, span_s, recorded, theta_max, fell_after_s, faults,
                       over_limits, incomplete)
 
 
@@ -306,12 +310,12 @@ def report(r: SoakResult) -> str:
              f'scheduling, bench cycling ({r.windows_planned} windows), recorder on; '
              f'{os.cpu_count()} cores']
     for label, (base, peak, growth) in sorted(r.rss.items()):
-        lines.append(f'  RSS {label:<22} {base / 1024:7.1f} MiB at {BASELINE_S:.0f} s, largest after '
+        lines.append(f'  RSS {label:<22} {base / 1024:7.1f} MiB at {r.baseline_s:.0f} s, largest after '
                      f'{peak / 1024:7.1f} MiB: {growth:+.2f} % (limit {RSS_LIMIT_PERCENT:g} %); '
                      f'nice {r.nice.get(label, "?")}')
     for label, (ran, waited) in sorted(r.sched.items()):
         lines.append(f'  CPU {label:<22} ran {ran:5.1f} %, waited for a CPU {waited:5.1f} % of one core '
-                     '(its threads summed, after the first minute)')
+                     f'(its threads summed, after {r.baseline_s:g} s)')
     lines.append(f'  missed periods: first {r.span_s:.0f} s {r.missed_first:.3f} %, last {r.span_s:.0f} s '
                  f'{r.missed_last:.3f} % (limit first + {MISSED_SLACK_POINTS} points)')
     for topic, (got, published) in r.recorded.items():

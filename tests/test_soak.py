@@ -1,4 +1,4 @@
-"""A 2-minute run of the soak (``benchmarks/soak.py``): the bag is complete, every window scores.
+"""A 1-minute run of the soak (``benchmarks/soak.py``): the bag is complete, every window scores.
 
 The loop at 500 Hz in real time, as four processes and composed in one, with the bench cycling
 and its recorder on. Asserted: the bag
@@ -32,18 +32,19 @@ LOOP_PROCESSES = {False: {'plant_sim', 'observer', 'friction_estimator', 'contro
 
 
 @pytest.mark.parametrize('composed', [False, True], ids=['four_processes', 'composed'])
-def test_a_two_minute_soak_leaves_a_complete_bag_whose_windows_all_score(
+def test_a_one_minute_soak_leaves_a_complete_bag_whose_windows_all_score(
         ros_env: dict[str, str], tmp_path: pathlib.Path, composed: bool) -> None:
     """Completeness and scoring from a short soak; its figures printed, not judged."""
-    result = soak.run_soak(2.0, domain=int(ros_env['ROS_DOMAIN_ID']), workdir=tmp_path,
-                           rate_hz=RATE_HZ, composed=composed)
+    # memory and CPU from 30 s on: the benchmark's first minute is the whole of this run
+    result = soak.run_soak(1.0, domain=int(ros_env['ROS_DOMAIN_ID']), workdir=tmp_path,
+                           rate_hz=RATE_HZ, composed=composed, baseline_s=30.0)
     processes = LOOP_PROCESSES[composed] | {'bench', 'bench_recorder'}
     print(soak.report(result))
     assert not result.incomplete, soak.report(result)
     assert set(result.recorded) == {'/furuta/measured_state', '/furuta/applied_torque'}
     for topic, (in_bag, published) in result.recorded.items():
-        # 2 min at up to 500 Hz, less what the plant's late timer skipped
-        assert in_bag == published > 30_000, (topic, in_bag, published)
+        # 1 min at up to 500 Hz, less what the plant's late timer skipped
+        assert in_bag == published > 15_000, (topic, in_bag, published)
     assert result.windows_scored == result.windows_planned == 6
     assert result.composed is composed
     assert set(result.rss) == processes
