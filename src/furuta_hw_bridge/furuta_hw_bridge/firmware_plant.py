@@ -37,6 +37,7 @@ import subprocess
 import sys
 from collections.abc import Callable
 
+from furuta_plant_sim.kernels import dead_band
 from furuta_ros_support.realtime import freeze_startup_objects, set_fifo_priority
 
 from .emulator import PacedPlant, encoder_counts, stop_on_sigint_and_sigterm
@@ -221,8 +222,7 @@ class FirmwarePlant(PacedPlant):
         """
         if not self.enabled:
             return 0.0
-        volts = self.duty * self.supply_v
-        volts -= max(-self.hbridge_dead_band_v, min(self.hbridge_dead_band_v, volts))
+        volts = dead_band(self.duty * self.supply_v, self.hbridge_dead_band_v)
         return self.scaling.hbridge_torque(volts, self.plant.state[1])
 
     def device_period(self, now: float) -> None:
